@@ -25,12 +25,18 @@ def x_offset(scene) -> float:
     return 0.0
 
 
+ANALYTIC_COLUMNS_PER_WAVELENGTH = 64
+
+
 def interface_dx(scene) -> float:
     c = scene.coupling
     if c is not None and c.interface_dx is not None:
         return c.interface_dx
-    ppw = scene.farfield.points_per_wavelength if scene.farfield is not None else 16.0
-    return scene.wavelength / ppw
+    if scene.farfield is not None:
+        return scene.wavelength / scene.farfield.points_per_wavelength
+    # an analytic source has no grid of its own: columns fine enough that linear
+    # interpolation between them costs (k dx)^2 / 8 = 0.12 % of the crest, not 1.9 % (L/16)
+    return scene.wavelength / ANALYTIC_COLUMNS_PER_WAVELENGTH
 
 
 def interface_grid_for(scene) -> InterfaceGrid:

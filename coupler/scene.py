@@ -91,7 +91,7 @@ class CouplingSection(Section):
                                    doc="far-field x of the SPH inlet interface x0 (default: 1 L after generation)")
     exchange_interval: float | None = option(None, gt=0.0, units="s",
                                              doc="interval between interface frames (default: far-field dt)")
-    interface_dx: float | None = option(None, gt=0.0, units="m", doc="interface column spacing (default far-field dx)")
+    interface_dx: float | None = option(None, gt=0.0, units="m", doc="interface column spacing (default: far-field dx; L/64 for an analytic source)")
     interface_levels: int = option(24, ge=3, doc="interface levels from the bed to above the highest crest")
     window: int = option(16, ge=2, doc="MPI: frames in flight at most")
     farfield_rank: int = option(0, ge=0, doc="MPI: rank of the far field (the other runs SPH)")

@@ -11,9 +11,34 @@ continuous in x, zero at the zone's start, and independent of the step size.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit, prange
 
 from sph.particles import FLUID
+
+SHAPES = {"linear": 0, "quadratic": 1, "cosine": 2}
+
+
+@njit(parallel=True, cache=True)
+def damp_velocity(pos, ptype, vel, x0, length, strength, shape_id, dt):
+    """v <- v exp(-k f(s) dt) for FLUID particles with x > x0, in place (vel: (n, dim))."""
+    for i in prange(pos.shape[0]):
+        x = pos[i, 0]
+        if ptype[i] != 0 or x <= x0:
+            continue
+        s = (x - x0) / length
+        s = 1.0 if s > 1.0 else s
+        if shape_id == 0:
+            f = s
+        elif shape_id == 2:
+            f = 0.5 * (1.0 - math.cos(math.pi * s))
+        else:
+            f = s * s
+        fac = math.exp(-strength * f * dt)
+        for k in range(vel.shape[1]):
+            vel[i, k] *= fac
 
 
 class DampingZone:
@@ -32,6 +57,13 @@ class DampingZone:
         return np.exp(-self.strength * self.profile(x) * dt)
 
     def apply(self, ps, dt: float, arrays=("vel",)) -> None:
+        """Damp ``arrays`` of the FLUID particles in the zone (numba kernel)."""
+        for name in arrays:
+            damp_velocity(ps.pos, ps.ptype, ps.get(name), self.x0, self.length, self.strength,
+                          SHAPES[self.shape], dt)
+
+    def apply_reference(self, ps, dt: float, arrays=("vel",)) -> None:
+        """NumPy twin of :meth:`apply`."""
         sel = (ps.ptype == FLUID) & (ps.pos[:, 0] > self.x0)
         if not np.any(sel):
             return

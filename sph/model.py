@@ -29,8 +29,7 @@ from sph.gauges import ParticleTracker, SurfaceGauges, VelocityProbes, point_sum
 from sph.guards import Guards
 from sph.integrators import make_integrator
 from sph.interaction import (DDT_BOUND_CANCEL, DDT_BOUND_SKIP, DDT_FOURTAKAS, DDT_MOLTENI, DDT_NONE,
-                             VISC_ARTIFICIAL, VISC_LAMINAR, InteractionParams, interact,
-                             interact_vectorised)
+                             VISC_ARTIFICIAL, VISC_LAMINAR, InteractionParams, interact)
 from sph.neighbours import CellList
 from sph.particles import BOUNDARY, BUFFER, FLUID, ParticleSet
 from sph.timestep import add_gravity_and_limits, dt_variable
@@ -80,6 +79,7 @@ class SPHModel:
         self.ar = np.zeros(particles.n)
         self.ace = np.zeros((particles.n, particles.dim))
         self.viscdt = np.zeros(particles.n)
+        self._work = None                     # packed particle records of the interaction
         self.particles.p[:] = self.eos.pressure(self.particles.rho)
 
     # -- construction -----------------------------------------------------------
@@ -157,7 +157,7 @@ class SPHModel:
             return False
         order = self.cells.build(ps.pos)
         ps.permute(order)
-        self.cells.finish(ps.pos, None if self.cfg.float32 else ps.ptype)
+        self.cells.finish(ps.pos, ps.ptype)
         return True
 
     # -- physics ----------------------------------------------------------------
@@ -167,10 +167,10 @@ class SPHModel:
         self.sort()
         self.boundary.prepare(self)
         pressure_nb(ps.rho, self.eos.rho0, self.eos.B, self.eos.gamma, ps.p)
-        if self.cfg.float32:
-            interact_vectorised(ps, self.cells, self.params, self.ar, self.ace, self.viscdt, dtype=np.float32)
-        else:
-            interact(ps, self.cells, self.params, self.ar, self.ace, self.viscdt)
+        dtype = np.float32 if self.cfg.float32 else np.float64
+        if self._work is None or self._work.shape != (ps.n, 8) or self._work.dtype != dtype:
+            self._work = np.empty((ps.n, 8), dtype=dtype)
+        interact(ps, self.cells, self.params, self.ar, self.ace, self.viscdt, dtype=dtype, work=self._work)
         # gravity (physics.gravity) fused with the dt limits
         ace_max, vel_max, visc_max = add_gravity_and_limits(self.ace, ps.vel, self.viscdt, ps.ptype, self.g)
         return dt_variable(self.h, self.eos.c0, self.cfg.cfl, ace_max, vel_max, visc_max)

@@ -7,8 +7,7 @@ from sph.boundaries import ghost_density, ghost_density_reference
 from sph.eos import TaitEOS
 from sph.gauges import point_sums, point_sums_reference
 from sph.interaction import (DDT_BOUND_CANCEL, DDT_BOUND_SKIP, DDT_FOURTAKAS, DDT_MOLTENI, DDT_NONE,
-                             VISC_ARTIFICIAL, VISC_LAMINAR, InteractionParams, interact, interact_reference,
-                             interact_vectorised)
+                             VISC_ARTIFICIAL, VISC_LAMINAR, InteractionParams, interact, interact_reference)
 from sph.neighbours import CellList
 from sph.particles import BOUNDARY, BUFFER, FLUID, ParticleSet
 
@@ -45,20 +44,16 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("impl", ["list", "scalar", "vectorised64", "vectorised32"])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
 @pytest.mark.parametrize("kernel,visc,ddt,dbound,bcont", CASES)
-def test_fused_interaction_equals_reference(kernel, visc, ddt, dbound, bcont, impl):
+def test_fused_interaction_equals_reference(kernel, visc, ddt, dbound, bcont, dtype):
     ps, cells, eos = random_set()
     prm = InteractionParams(h=H, kernel_id=kernels.KERNEL_IDS[kernel], c0=eos.c0, rho0=1000.0, gamma=7.0,
                             B=eos.B, gravity=9.81, visc_mode=visc, alpha=0.05, nu=1e-2, ddt_mode=ddt,
                             ddt_bound=dbound, delta=0.1, bound_continuity=bcont)
-    if impl in ("scalar", "list"):
-        assert cells.nl is not None
-        ar, ace, vdt = interact(ps, cells, prm, use_list=impl == "list")
-        tol = 1e-12
-    else:
-        ar, ace, vdt = interact_vectorised(ps, cells, prm, dtype=np.float64 if impl == "vectorised64" else np.float32)
-        tol = 1e-12 if impl == "vectorised64" else 2e-4
+    assert cells.nl is not None
+    ar, ace, vdt = interact(ps, cells, prm, dtype=dtype)
+    tol = 1e-12 if dtype == np.float64 else 2e-4
     ar_r, ace_r, vdt_r = interact_reference(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, prm)
     for got, ref in ((ar, ar_r), (ace, ace_r), (vdt, vdt_r)):
         scale = np.abs(ref).max()
@@ -121,3 +116,22 @@ def test_fourtakas_diffusion_vanishes_on_hydrostatic_column():
     assert molteni > 1.0          # kg m-3 s-1: Molteni diffuses the hydrostatic gradient (surface, bed)
     # residual: second-order EOS nonlinearity (~1.5 % at 1 m depth)
     assert fourtakas < 3e-2 * molteni
+
+
+@pytest.mark.parametrize("shape", ["linear", "quadratic", "cosine"])
+def test_damping_kernel_equals_reference(shape):
+    from sph.damping import DampingZone
+    ps, _, _ = random_set(seed=7)
+    zone = DampingZone(x0=4 * H, length=5 * H, strength=10.0, shape=shape)
+    ps.add_array("vel_m1", ps.vel * 0.5)
+    v0 = ps.vel.copy()
+    ref = ParticleSet(ps.pos.copy(), ps.vel.copy(), ps.rho.copy(), ps.ptype.copy(), mass=ps.mass.copy())
+    ref.add_array("vel_m1", ps.extra["vel_m1"].copy())
+    zone.apply(ps, 0.01, ("vel", "vel_m1"))
+    zone.apply_reference(ref, 0.01, ("vel", "vel_m1"))
+    for name in ("vel", "vel_m1"):
+        np.testing.assert_allclose(ps.get(name), ref.get(name), rtol=1e-12, atol=0)
+    damped = (ps.ptype == FLUID) & (ps.pos[:, 0] > zone.x0)
+    assert damped.sum() > 10
+    assert np.all(ps.vel[~damped] == v0[~damped])
+    assert np.all(np.abs(ps.vel[damped]) < np.abs(v0[damped]))
