@@ -3,6 +3,7 @@
     python benchmarks/tradeoff.py [--duration 12] [--hdp 4 6 8] [--coefh 1.2 1.5]
                                   [--inlet uw u inout_u_plus] [--farfield none 4:8 6:16]
                                   [--calibrate]
+    python benchmarks/tradeoff.py --collect RUN_DIR [RUN_DIR ...] [--calibrate]
 
 On the reference case (``configs/stokes2_intermediate.toml``: Stokes-2, H = 0.08 m,
 T = 2 s, h = 1 m) each combination of SPH resolution H/dp, coefh, inlet method
@@ -14,6 +15,11 @@ wall time per simulated second on this machine. Prints a table, writes
 ``benchmarks/results/tradeoff.json`` (the rows ``wavecouple check --tolerance``
 reads; ``--calibrate`` also copies them to ``coupler/data/``) and a Pareto plot
 ``benchmarks/results/tradeoff.png``.
+
+``--collect`` measures finished run folders (``wavecouple run ... --out DIR`` of the
+reference case, e.g. long runs made in the background) instead of running: their
+settings come from the resolved scene in the outputs' attributes, the cost from
+``run_info.json``.
 """
 from __future__ import annotations
 
@@ -66,6 +72,23 @@ def measure(out: Path) -> dict:
             "mass_change": s.get("mass_change"), "excluded": s.get("excluded")}
 
 
+def collect_row(out: Path) -> dict:
+    """A tradeoff row from a finished run folder."""
+    import xarray as xr
+
+    with xr.open_dataset(out / "sph_gauges.nc", engine="h5netcdf") as ds:
+        scene = json.loads(ds.attrs["scene"])
+    info = json.loads((out / "run_info.json").read_text())
+    sph, wave, ff = scene["sph"], scene["wave"], scene.get("farfield")
+    farfield = "none" if not ff else f"{ff['order']}:{ff['points_per_wavelength']:g}"
+    duration = scene["run"]["duration"]
+    return {"settings": {"H/dp": round(wave["height"] / sph["dp"], 3), "dp": sph["dp"], "coefh": sph["coefh"],
+                         "inlet": sph["inlet"], "farfield": farfield},
+            "rc": 0, "wall_s": info["wall_time_s"], "duration": duration, "run": str(out),
+            "errors": measure(out), "wall_per_sim_s": info["wall_time_s"] / duration,
+            "particles": info["particles"]}
+
+
 def pareto_plot(rows: list[dict], path: Path) -> None:
     import matplotlib
 
@@ -99,7 +122,11 @@ def main(argv=None) -> int:
     ap.add_argument("--inlet", nargs="+", default=["uw", "u", "inout_u_plus"])
     ap.add_argument("--farfield", nargs="+", default=["none"])
     ap.add_argument("--calibrate", action="store_true")
+    ap.add_argument("--collect", nargs="+", type=Path, metavar="RUN_DIR",
+                    help="measure finished run folders instead of running")
     args = ap.parse_args(argv)
+    if args.collect:
+        return finish([collect_row(d) for d in args.collect], "finished runs", args.calibrate)
     tmp = Path(tempfile.mkdtemp(prefix="wc_tradeoff_"))
     rows = []
     for hdp, coefh, inlet, ff in itertools.product(args.hdp, args.coefh, args.inlet, args.farfield):
@@ -122,16 +149,20 @@ def main(argv=None) -> int:
         flat = {**row["settings"], **row["errors"], "wall/sim s": row["wall_per_sim_s"], "rc": row["rc"]}
         print_table([flat], [(k, "{}") for k in flat])
         sys.stdout.flush()
+    return finish(rows, f"{args.duration} s of the reference case", args.calibrate, args.duration)
+
+
+def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None = None) -> int:
     table = [{**r["settings"], **r["errors"], "wall_per_sim_s": r["wall_per_sim_s"], "rc": r["rc"]} for r in rows]
-    print(f"\nspeed-accuracy trade, {args.duration} s of the reference case")
+    print(f"\nspeed-accuracy trade, {what}")
     print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("farfield", "{}"),
                         ("amplitude", "{:.3f}"), ("phase", "{:.1f}"), ("drift", "{:.3f}"),
                         ("wall_per_sim_s", "{:.1f}"), ("rc", "{}")])
-    path = write_json("tradeoff", {"duration": args.duration, "rows": rows})
+    path = write_json("tradeoff", {"duration": duration, "rows": rows})
     ok = [r for r in rows if r["rc"] == 0]
     if ok:
         pareto_plot(ok, RESULTS / "tradeoff.png")
-    if args.calibrate and ok:
+    if calibrate and ok:
         dest = ROOT / "coupler" / "data" / "tradeoff_calibration.json"
         shutil.copy(path, dest)
         print(f"calibration copied to {dest}")

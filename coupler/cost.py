@@ -10,8 +10,12 @@ import math
 
 # grid-point-steps per second of the far field (RK4 step, 4 Laplace solves), 2 cores
 FARFIELD_POINT_STEPS_PER_S = 1.3e5  # configs/farfield_streamfunction.toml, 2026-12-14
-# particle-steps per second of the SPH solver, 2 threads
-SPH_PARTICLE_STEPS_PER_S = 2.7e6  # default coupled scene with Inlet UW over MPI, 2026-12-14
+# particle-interactions per second of the SPH solver, 2 threads (a Verlet step is one
+# interaction, a symplectic step two): 11.6e6 on configs/stokes2_intermediate.toml with
+# Inlet UW at dp 0.02 (146.8 symplectic steps/s, 39,469 particles, inlet and damping
+# included), 8.75e6 on the dam break (Verlet; frequent re-sorts), 2026-12-14
+SPH_PARTICLE_INTERACTIONS_PER_S = 1.0e7
+INTERACTIONS_PER_STEP = {"verlet": 1, "symplectic": 2}
 FARFIELD_BYTES_PER_POINT = 2500.0   # sparse operator, LU factors, RK stages
 SPH_BYTES_PER_PARTICLE = 400.0
 
@@ -57,5 +61,5 @@ def sph_cost(scene) -> dict:
     dt = sph.cfl * sph.h / c0
     steps = math.ceil(scene.run.duration / dt)
     return dict(particles=counts, h=sph.h, c0=c0, dt=dt, steps=steps,
-                wall_s=counts["total"] * steps / SPH_PARTICLE_STEPS_PER_S,
+                wall_s=counts["total"] * steps * INTERACTIONS_PER_STEP[sph.integrator] / SPH_PARTICLE_INTERACTIONS_PER_S,
                 memory_mb=counts["total"] * SPH_BYTES_PER_PARTICLE / 1e6)

@@ -9,11 +9,10 @@
   ``inout_u_plus``  :class:`sph.inlet_u.InOutUPlus` (Verbrugghe et al. 2019)
 
 Every inlet keeps cumulative ``converted_mass`` (net buffer -> fluid), ``created``,
-``removed`` and a ``diagnostics()`` dict. :func:`make_inlet` also makes the model's
-``diagnostics()`` report ``total_mass`` (fluid + buffer), ``buffer_mass``,
-``converted_mass``, ``created`` and ``removed`` (what coupler/sph_run.py writes to
-sph_diagnostics.nc) by wrapping that bound method on the model instance; keys the
-model already reports are left alone.
+``removed``, a ``diagnostics()`` dict and ``model_diagnostics(model)``, which
+:meth:`sph.model.SPHModel.diagnostics` merges into the model's own (``total_mass``
+= fluid + buffer, ``buffer_mass``, ``converted_mass``, ``created``, ``removed``: what
+coupler/sph_run.py writes to sph_diagnostics.nc).
 """
 from __future__ import annotations
 
@@ -30,28 +29,4 @@ def make_inlet(model, cfg, kinematics, wave=None):
         raise ValueError(f"sph.inlet {cfg.inlet!r} has no inlet; one of {sorted(INLETS)}")
     inlet = INLETS[cfg.inlet](model, cfg, kinematics, wave)
     model.boundary_conditions.append(inlet)
-    _wrap_diagnostics(model)
     return inlet
-
-
-def _wrap_diagnostics(model) -> None:
-    if getattr(model, "_inlet_diagnostics_wrapped", False):
-        return
-    base = model.diagnostics
-
-    def diagnostics():
-        d = base()
-        extra: dict = {}
-        for bc in model.boundary_conditions:
-            if hasattr(bc, "model_diagnostics"):
-                for k, v in bc.model_diagnostics(model).items():
-                    if k in ("total_mass", "buffer_mass"):
-                        extra[k] = v
-                    else:
-                        extra[k] = extra.get(k, 0) + v
-        for k, v in extra.items():
-            d.setdefault(k, v)
-        return d
-
-    model.diagnostics = diagnostics
-    model._inlet_diagnostics_wrapped = True

@@ -231,7 +231,17 @@ class SPHModel:
         fl = ps.ptype == FLUID
         m = ps.mass[fl]
         v2 = np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
-        return dict(fluid_mass=float(m.sum()), kinetic_energy=float(0.5 * np.sum(m * v2)),
-                    potential_energy=float(np.sum(m * self.g * ps.pos[fl, -1])), dt=self.last_dt,
-                    max_speed=self.max_speed(), n_fluid=int(fl.sum()), n_boundary=ps.count(BOUNDARY),
-                    n_buffer=ps.count(BUFFER), excluded=self.excluded, time=self.time, iteration=self.iteration)
+        d = dict(fluid_mass=float(m.sum()), kinetic_energy=float(0.5 * np.sum(m * v2)),
+                 potential_energy=float(np.sum(m * self.g * ps.pos[fl, -1])), dt=self.last_dt,
+                 max_speed=self.max_speed(), n_fluid=int(fl.sum()), n_boundary=ps.count(BOUNDARY),
+                 n_buffer=ps.count(BUFFER), excluded=self.excluded, time=self.time, iteration=self.iteration)
+        # open boundaries (sph.inlets) add their mass bookkeeping: total and buffer mass
+        # are state (taken once), counters are summed over the boundary conditions; keys
+        # the model reports itself are left alone
+        extra: dict = {}
+        for bc in self.boundary_conditions:
+            for k, v in getattr(bc, "model_diagnostics", lambda _m: {})(self).items():
+                extra[k] = v if k in ("total_mass", "buffer_mass") else extra.get(k, 0) + v
+        for k, v in extra.items():
+            d.setdefault(k, v)
+        return d
