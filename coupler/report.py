@@ -15,6 +15,7 @@ error per gauge, drift error, mass change, excluded particles, wall time.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,32 @@ def _wave_from_scene(scene: dict):
                      length=w.get("wavelength"), order=w.get("fenton_order"), g=w.get("gravity", 9.81))
 
 
+def group_velocity(wave) -> float:
+    """Linear group velocity c_g = c (1 + 2kh / sinh 2kh) / 2 of the wave's period and depth."""
+    kh = wave.k * wave.depth
+    return 0.5 * wave.c * (1.0 + (2.0 * kh / math.sinh(2.0 * kh) if kh < 350 else 0.0))
+
+
+def developed_start(scene: dict, wave, sph_gauges: bool) -> tuple[float, float]:
+    """(t0, x0): the developed wave is at x (gauge frame) from t0 + (x + x0) / c_g on.
+
+    The wave is ramped over ``ramp_periods`` periods at its source (the SPH inlet's
+    ramp for an analytic source, the far field's generation zone otherwise); its
+    full-height part then travels at the group velocity. Half a period of margin covers
+    the dispersive spread of the ramp's front. SPH gauges of a coupled run are measured from the inlet,
+    which lies ``coupling.inlet_x`` into the far field.
+    """
+    ff, sph = scene.get("farfield") or {}, scene.get("sph") or {}
+    if sph_gauges and not ff:
+        ramp = sph.get("ramp_periods", 2.0)
+    else:
+        ramp = ff.get("ramp_periods", 2.0)
+    offset = 0.0
+    if sph_gauges and ff:
+        offset = float((scene.get("coupling") or {}).get("inlet_x") or 2 * wave.length)
+    return (ramp + 0.5) * wave.period, offset
+
+
 def run_summary(d: Path) -> dict:
     """Errors of one run folder against its target (what the table shows)."""
     from coupler.analysis import gauge_errors
@@ -58,16 +85,11 @@ def run_summary(d: Path) -> dict:
             wave = _wave_from_scene(scene)
             if wave is not None and "eta_target" in ds:
                 t = ds["time"].values
-                ramp = scene.get("farfield", {}).get("ramp_periods", 2.0) if gfile.name == "gauges.nc" else 2.0
-                start = (ramp + 2.0) * wave.period
-                # SPH gauges of a coupled run: the wave first crosses the far field to the inlet
-                offset = 0.0
-                if gfile.name == "sph_gauges.nc" and "farfield" in scene:
-                    offset = float(scene.get("coupling", {}).get("inlet_x") or 2 * wave.length)
+                start, offset = developed_start(scene, wave, sph_gauges=gfile.name == "sph_gauges.nc")
                 rows = []
                 for g in range(ds.sizes["gauge"]):
                     x = float(ds["x"].values[g])
-                    t_arr = start + (x + offset) / wave.c
+                    t_arr = start + (x + offset) / group_velocity(wave)
                     da, dphi = gauge_errors(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
                                             wave.omega, wave.period, t_start=t_arr)
                     rows.append({"x": x, "amplitude_error": da, "phase_error_deg": dphi})

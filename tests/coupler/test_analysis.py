@@ -21,3 +21,26 @@ def test_gauge_errors_of_a_scaled_shifted_copy():
     assert abs(da - 0.03) < 1e-10 and abs(dp - 5.0) < 1e-8
     assert phase_difference_deg(np.radians(179.0), np.radians(-179.0)) == -2.0 or \
         abs(phase_difference_deg(np.radians(179.0), np.radians(-179.0)) + 2.0) < 1e-9
+
+
+def test_group_velocity_limits_and_developed_window():
+    """c_g -> c/2 in deep water and -> c in shallow water (linear theory); the developed
+    window starts after the source's ramp plus the group-velocity travel."""
+    import math
+
+    from coupler.report import _wave_from_scene, developed_start, group_velocity
+
+    deep = _wave_from_scene({"wave": {"theory": "airy", "height": 0.01, "depth": 10.0, "period": 1.0}})
+    shallow = _wave_from_scene({"wave": {"theory": "airy", "height": 0.001, "depth": 0.1, "period": 20.0}})
+    assert abs(group_velocity(deep) / deep.c - 0.5) < 1e-6
+    assert abs(group_velocity(shallow) / shallow.c - 1.0) < 1e-3
+    scene = {"wave": {"theory": "stokes2", "height": 0.08, "depth": 1.0, "period": 2.0},
+             "sph": {"ramp_periods": 1.0}}
+    w = _wave_from_scene(scene)
+    kh = w.k * w.depth
+    cg = 0.5 * w.c * (1 + 2 * kh / math.sinh(2 * kh))
+    assert abs(group_velocity(w) - cg) < 1e-12 and abs(cg - 1.88) < 0.01
+    t0, off = developed_start(scene, w, sph_gauges=True)
+    assert (t0, off) == (1.5 * 2.0, 0.0)
+    coupled = {**scene, "farfield": {"ramp_periods": 3.0}, "coupling": {"inlet_x": 10.0}}
+    assert developed_start(coupled, w, sph_gauges=True) == (3.5 * 2.0, 10.0)

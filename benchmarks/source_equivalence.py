@@ -1,0 +1,115 @@
+"""The far field as the inlet's source against the analytic source, like for like.
+
+    python benchmarks/source_equivalence.py [--dp 0.04] [--duration 16] [--inlet uw]
+
+Runs the reference case (``configs/stokes2_intermediate.toml``: analytic raschii
+source) and the same SPH flume fed by the far field in-process (the ``[farfield]``,
+``[coupling]`` and ``[gauges]`` sections of ``configs/coupled_stokes2.toml``), with
+every ``[sph]`` key equal. The file source replays the frames of the in-process run
+(equal to 1e-9, tests/coupler/test_coupled.py), so it is not run again here.
+
+Per SPH gauge over the developed part (coupler.report.developed_start): the
+first-harmonic amplitude and phase of the far-field-source run relative to the
+analytic-source run, and max |eta_ff - eta_analytic| / H. Criterion (issue 4): the
+series agree within 2 %. Prints a table, writes
+``benchmarks/results/source_equivalence.json``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import ROOT, print_table, run_cli, write_json, write_scene  # noqa: E402
+
+REFERENCE = ROOT / "configs" / "stokes2_intermediate.toml"
+COUPLED = ROOT / "configs" / "coupled_stokes2.toml"
+
+
+def scenes(dp: float, duration: float, inlet: str) -> dict[str, dict]:
+    ref = tomllib.loads(REFERENCE.read_text())
+    ref["run"].update(duration=duration, progress=False)
+    ref["sph"].update(dp=dp, inlet=inlet)
+    coupled = tomllib.loads(COUPLED.read_text())
+    ff = {k: v for k, v in ref.items()}
+    for sec in ("farfield", "coupling", "gauges"):
+        ff[sec] = coupled[sec]
+    ff["coupling"] = {**coupled["coupling"], "transport": "inprocess"}
+    return {"analytic": ref, "farfield": ff}
+
+
+def compare(dirs: dict[str, Path]) -> list[dict]:
+    import xarray as xr
+
+    from coupler.analysis import harmonic_fit, phase_difference_deg, window_whole_periods
+    from coupler.report import _scene_of, _wave_from_scene, developed_start, group_velocity
+
+    data = {}
+    for name, d in dirs.items():
+        with xr.open_dataset(d / "sph_gauges.nc", engine="h5netcdf") as ds:
+            data[name] = ds.load()
+    an, ff = data["analytic"], data["farfield"]
+    scene = _scene_of(ff)
+    wave = _wave_from_scene(scene)
+    # the later of the two developed starts: the far field's wave also crosses its tank
+    t0a, _ = developed_start(_scene_of(an), wave, sph_gauges=True)
+    t0f, off = developed_start(scene, wave, sph_gauges=True)
+    t = an["time"].values
+    n = min(t.size, ff["time"].values.size)
+    t = t[:n]
+    assert np.allclose(t, ff["time"].values[:n], atol=1e-9), "the two runs must share output times"
+    rows = []
+    for g in range(an.sizes["gauge"]):
+        x = float(an["x"].values[g])
+        start = max(t0a + x / group_velocity(wave), t0f + (x + off) / group_velocity(wave))
+        m = window_whole_periods(t, start, t[-1], wave.period)
+        ea, ef = an["eta"].values[:n, g], ff["eta"].values[:n, g]
+        row = {"x": x, "window_s": float(t[m][-1] - t[m][0]) if m.sum() else 0.0}
+        if m.sum() >= 8:
+            _, aa, pa = harmonic_fit(t[m], ea[m], wave.omega, 3)
+            _, af, pf = harmonic_fit(t[m], ef[m], wave.omega, 3)
+            row.update(amplitude_ratio=float(af[0] / aa[0]), phase_diff_deg=phase_difference_deg(pf[0], pa[0]),
+                       max_diff_over_H=float(np.max(np.abs(ef[m] - ea[m])) / wave.height))
+        rows.append(row)
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dp", type=float, default=0.04)
+    ap.add_argument("--duration", type=float, default=16.0)
+    ap.add_argument("--inlet", default="uw")
+    ap.add_argument("--keep", type=Path, default=None, help="keep the run folders here")
+    args = ap.parse_args(argv)
+    base = args.keep or Path(tempfile.mkdtemp(prefix="wc_source_"))
+    dirs, walls = {}, {}
+    for name, data in scenes(args.dp, args.duration, args.inlet).items():
+        out = base / name
+        r = run_cli(["run", str(write_scene(data, base / f"{name}.toml")), "--out", str(out), "--quiet"])
+        if r["rc"] != 0:
+            print(f"{name}: exit {r['rc']}\n{r['stderr'][-2000:]}")
+            return 1
+        dirs[name] = out
+        walls[name] = json.loads((out / "run_info.json").read_text())["wall_time_s"]
+    rows = compare(dirs)
+    print(f"\nfar-field source against analytic source, dp {args.dp}, {args.duration} s, inlet {args.inlet}")
+    print_table(rows, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("amplitude_ratio", "{:.4f}"),
+                       ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}")])
+    ok = all(abs(r.get("amplitude_ratio", np.nan) - 1) <= 0.02 and r.get("max_diff_over_H", np.nan) <= 0.02
+             for r in rows)
+    print(f"within 2 %: {ok}; SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
+    path = write_json("source_equivalence", {"dp": args.dp, "duration": args.duration, "inlet": args.inlet,
+                                             "rows": rows, "within_2_percent": ok, "wall_s": walls,
+                                             "runs": {k: str(v) for k, v in dirs.items()}})
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
