@@ -8,7 +8,8 @@
   downward Lagrangian acceleration above ``breaking_acceleration`` g, or the bed);
 * far field, time step: Courant 0.25 ... 1.5 on the same case: the largest stable
   value; beyond it the run stops with a message and no NaN in its outputs;
-* SPH, time step: CFL 0.1 ... 0.4 on still water: the largest stable value;
+* SPH, time step: CFL 0.1 ... 0.4 and beyond (to 1.0) on still water: the largest stable
+  value and the spurious velocity at each;
 * inlet, depth and steepness: Inlet UW on kh from 0.5 to pi and ak up to 90 %
   of breaking (short runs): stable or a stop naming the criterion.
 Each case runs through the CLI, as a user would; the table lists exit code, the
@@ -83,15 +84,31 @@ def farfield_cases(tmp: Path, quick: bool) -> list[dict]:
     return rows
 
 
+def _sph_max_speed(out: Path, after: float) -> float | None:
+    import xarray as xr
+
+    f = out / "sph_diagnostics.nc"
+    if not f.exists():
+        return None
+    with xr.open_dataset(f, engine="h5netcdf") as ds:
+        sel = ds["max_speed"].where(ds["time"] >= after, drop=True).values
+    return float(np.nanmax(sel)) if sel.size else None
+
+
 def sph_cases(tmp: Path, quick: bool) -> list[dict]:
+    """Still water 1 m deep at dp 0.04: CFL 0.1 ... 0.4 (the issue's range) and beyond, to
+    find where the variable time step stops being stable; max |u| after 0.5 s against
+    0.5 % of sqrt(g h) (the still-water criterion)."""
     rows = []
-    for cfl in ([0.1, 0.2, 0.3, 0.4] if not quick else [0.2, 0.4]):
+    for cfl in ([0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0] if not quick else [0.2, 0.4]):
         data = {"run": {"duration": 1.0 if quick else 3.0, "output_interval": 0.1, "progress": False},
                 "sph": {"dp": 0.04, "cfl": cfl, "tank_length": 1.0, "tank_height": 1.2, "water_depth": 1.0,
                         "gauges": [0.5]}}
         out = tmp / f"cfl_{cfl}"
         r = run_cli(["run", str(write_scene(data, out.with_suffix(".toml"))), "--out", str(out), "--quiet"])
-        rows.append({"case": "sph cfl", "cfl": cfl, "rc": r["rc"], "message": _stop_message(r), "wall_s": r["wall_s"]})
+        umax = _sph_max_speed(out, 0.5)
+        rows.append({"case": "sph cfl", "cfl": cfl, "rc": r["rc"], "message": _stop_message(r), "wall_s": r["wall_s"],
+                     "max_u/sqrt(gh)": None if umax is None else umax / math.sqrt(9.81 * 1.0)})
     return rows
 
 
@@ -134,12 +151,13 @@ def main(argv=None) -> int:
     if args.part in ("inlet", "all"):
         rows += inlet_cases(tmp, args.quick)
     cols = [("case", "{}"), ("H/H_break", "{:.2f}"), ("ak", "{:.3f}"), ("smoothing", "{}"), ("courant", "{}"),
-            ("cfl", "{}"), ("kh", "{:.2f}"), ("rc", "{}"), ("max_err/H", "{:.4f}"), ("wall_s", "{:.1f}")]
+            ("cfl", "{}"), ("kh", "{:.2f}"), ("rc", "{}"), ("max_err/H", "{:.4f}"), ("max_u/sqrt(gh)", "{:.4f}"),
+            ("wall_s", "{:.1f}")]
     print_table(rows, cols)
     for r in rows:
         if r.get("message"):
             print(f"  {r['case']}: {r['message']}")
-    print(f"wrote {write_json('stability', {'rows': rows})}")
+    print(f"wrote {write_json('stability_' + args.part, {'rows': rows})}")
     return 0
 
 
