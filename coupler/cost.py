@@ -50,6 +50,13 @@ def sph_particle_counts(sph) -> dict:
     return dict(fluid=n_fluid, boundary=n_bound, buffer=n_buffer, total=n_fluid + n_bound + n_buffer)
 
 
+def neighbour_factor(sph) -> float:
+    """Cost of an interaction relative to the calibration (coefh = 1): the neighbour count
+    grows like the support area, (coefh)^2 (x 2.25 at coefh 1.5; the dt grows like h, so a
+    simulated second costs about coefh times more)."""
+    return sph.coefh ** 2
+
+
 def sph_cost(scene) -> dict:
     sph = scene.sph
     counts = sph_particle_counts(sph)
@@ -61,5 +68,6 @@ def sph_cost(scene) -> dict:
     dt = sph.cfl * sph.h / c0
     steps = math.ceil(scene.run.duration / dt)
     return dict(particles=counts, h=sph.h, c0=c0, dt=dt, steps=steps,
-                wall_s=counts["total"] * steps * INTERACTIONS_PER_STEP[sph.integrator] / SPH_PARTICLE_INTERACTIONS_PER_S,
+                wall_s=counts["total"] * steps * INTERACTIONS_PER_STEP[sph.integrator] * neighbour_factor(sph)
+                / SPH_PARTICLE_INTERACTIONS_PER_S,
                 memory_mb=counts["total"] * SPH_BYTES_PER_PARTICLE / 1e6)
