@@ -83,7 +83,8 @@ def collect_row(out: Path) -> dict:
     farfield = "none" if not ff else f"{ff['order']}:{ff['points_per_wavelength']:g}"
     duration = scene["run"]["duration"]
     return {"settings": {"H/dp": round(wave["height"] / sph["dp"], 3), "dp": sph["dp"], "coefh": sph["coefh"],
-                         "inlet": sph["inlet"], "farfield": farfield},
+                         "boundary": sph["boundary"], "integrator": sph["integrator"], "inlet": sph["inlet"],
+                         "farfield": farfield},
             "rc": 0, "wall_s": info["wall_time_s"], "duration": duration, "run": str(out),
             "errors": measure(out), "wall_per_sim_s": info["wall_time_s"] / duration,
             "particles": info["particles"]}
@@ -134,7 +135,9 @@ def main(argv=None) -> int:
         data = scene_for(hdp, coefh, inlet, ff, args.duration)
         out = tmp / name
         r = run_cli(["run", str(write_scene(data, tmp / f"{name}.toml")), "--out", str(out), "--quiet"])
-        row = {"settings": {"H/dp": hdp, "dp": data["sph"]["dp"], "coefh": coefh, "inlet": inlet, "farfield": ff},
+        row = {"settings": {"H/dp": hdp, "dp": data["sph"]["dp"], "coefh": coefh,
+                            "boundary": data["sph"].get("boundary", "dbc"),
+                            "integrator": data["sph"].get("integrator", "symplectic"), "inlet": inlet, "farfield": ff},
                "rc": r["rc"], "wall_s": r["wall_s"]}
         if r["rc"] == 0:
             info = json.loads((out / "run_info.json").read_text())
@@ -155,7 +158,7 @@ def main(argv=None) -> int:
 def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None = None) -> int:
     table = [{**r["settings"], **r["errors"], "wall_per_sim_s": r["wall_per_sim_s"], "rc": r["rc"]} for r in rows]
     print(f"\nspeed-accuracy trade, {what}")
-    print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("farfield", "{}"),
+    print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("boundary", "{}"), ("farfield", "{}"),
                         ("amplitude", "{:.3f}"), ("phase", "{:.1f}"), ("drift", "{:.3f}"),
                         ("wall_per_sim_s", "{:.1f}"), ("rc", "{}")])
     path = write_json("tradeoff", {"duration": duration, "rows": rows})

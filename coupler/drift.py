@@ -19,8 +19,9 @@ import numpy as np
 
 
 def group_velocity(wave) -> float:
+    """Linear group velocity c_g = c (1 + 2kh / sinh 2kh) / 2 of the wave's period and depth."""
     kh = wave.k * wave.depth
-    return 0.5 * wave.c * (1.0 + 2.0 * kh / math.sinh(2.0 * kh))
+    return 0.5 * wave.c * (1.0 + (2.0 * kh / math.sinh(2.0 * kh) if kh < 350 else 0.0))
 
 
 def _snapshots(path):

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from coupler.drift import group_velocity
+
 
 def _open(path):
     import xarray as xr
@@ -42,12 +44,6 @@ def _wave_from_scene(scene: dict):
         return None
     return make_wave(w.get("theory", "stokes2"), w["height"], w["depth"], period=w.get("period"),
                      length=w.get("wavelength"), order=w.get("fenton_order"), g=w.get("gravity", 9.81))
-
-
-def group_velocity(wave) -> float:
-    """Linear group velocity c_g = c (1 + 2kh / sinh 2kh) / 2 of the wave's period and depth."""
-    kh = wave.k * wave.depth
-    return 0.5 * wave.c * (1.0 + (2.0 * kh / math.sinh(2.0 * kh) if kh < 350 else 0.0))
 
 
 def developed_start(scene: dict, wave, sph_gauges: bool) -> tuple[float, float]:
