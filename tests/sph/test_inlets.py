@@ -355,3 +355,23 @@ def test_short_wave_run_other_methods(method):
     da, dphi, m = _wave_run(method)
     print(f"{method} first gauge: amplitude error {da:+.3f}, phase error {dphi:+.1f} deg")
     assert abs(da) < 0.15
+
+
+@pytest.mark.slow
+def test_reference_case_uw_at_half_wavelength(tmp_path):
+    """The paper's case (configs/stokes2_intermediate.toml: coefh 1.5, mDBC) at dp 0.04 for
+    12 s through the CLI: at 0.5 L the first harmonic within the issue's 5 % and 10 deg of the
+    raschii Stokes-2 target (measured 2026-12-14: -1.9 %, +1.3 deg; with coefh 1 and DBC the
+    same run gives -10.9 %, -10.3 deg)."""
+    from coupler.cli import main
+    from coupler.report import run_summary
+
+    out = tmp_path / "uw"
+    assert main(["run", "configs/stokes2_intermediate.toml", "--out", str(out), "--quiet",
+                 "--set", "sph.dp=0.04", "--set", "run.duration=12.0"]) == 0
+    s = run_summary(out)
+    g = s["gauges"][0]
+    print(f"0.5 L: amplitude {g['amplitude_error']:+.3f}, phase {g['phase_error_deg']:+.1f} deg")
+    assert abs(g["x"] - 2.615) < 1e-9
+    assert abs(g["amplitude_error"]) < 0.05 and abs(g["phase_error_deg"]) < 10.0
+    assert s["excluded"] == 0 and abs(s["mass_change"]) < 1e-12
