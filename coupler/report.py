@@ -15,7 +15,6 @@ error per gauge, drift error, mass change, excluded particles, wall time.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np

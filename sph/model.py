@@ -36,6 +36,9 @@ from sph.timestep import add_gravity_and_limits, dt_variable
 
 
 class SPHModel:
+    # scratch rebuilt every interaction (restart state is the particles and the counters)
+    __checkpoint_exclude__ = ("_work",)
+
     def __init__(self, particles: ParticleSet, cfg, h_swl: float, fluid_top: float | None = None):
         self.cfg = cfg
         self.dp = cfg.dp
