@@ -31,6 +31,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).parent))
 from _common import RESULTS, ROOT, print_table, run_cli, scene_variant, write_json, write_scene  # noqa: E402
 
@@ -66,8 +68,10 @@ def measure(out: Path) -> dict:
 
     s = run_summary(out)
     g = s.get("gauges") or []
-    amp = max((abs(r["amplitude_error"]) for r in g), default=float("nan"))
-    ph = max((abs(r["phase_error_deg"]) for r in g), default=float("nan"))
+    # worst gauge among those with a developed window (a gauge the wave has not yet reached
+    # in full before the end of a short run has no value)
+    amp = max((abs(r["amplitude_error"]) for r in g if np.isfinite(r["amplitude_error"])), default=float("nan"))
+    ph = max((abs(r["phase_error_deg"]) for r in g if np.isfinite(r["phase_error_deg"])), default=float("nan"))
     return {"amplitude": amp, "phase": ph, "drift": abs(s.get("drift_error_buffer", float("nan"))),
             "mass_change": s.get("mass_change"), "excluded": s.get("excluded")}
 
