@@ -34,6 +34,18 @@ def plan(scene) -> list[str]:
     return lines
 
 
+def advice(scene) -> list[str]:
+    """Measured accuracy warnings for the scene's settings (README, "Accuracy of the SPH wave")."""
+    lines = []
+    sph = scene.sph
+    if sph is not None and sph.inlet != "none" and (sph.coefh < 1.5 or sph.boundary == "dbc"):
+        lines.append(f"sph.coefh = {sph.coefh:g} with sph.boundary = '{sph.boundary}': SPH waves of this set-up "
+                     "travel too fast and lose height (measured on stokes2_intermediate at dp 0.04: -11/-17/-24 % "
+                     "and -10/-25/-40 deg at 0.5/1.0/1.5 L with coefh 1 and DBC, -2/-6/-10 % and within 2 deg with "
+                     "coefh 1.5 and mDBC); refining dp does not remove it")
+    return lines
+
+
 def build_simulation(scene, out: Path, progress: bool = True):
     """A :class:`coupler.simulation.Simulation` for a single-process run, and a summary callable."""
     from coupler.simulation import Simulation

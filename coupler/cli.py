@@ -71,11 +71,11 @@ def _load(args):
 
 
 def cmd_check(args) -> int:
-    from coupler.build import plan
+    from coupler.build import advice, plan
     from coupler.cost import farfield_cost, sph_cost
 
     scene = _load(args)
-    report = {"scene": scene.to_dict(), "builds": plan(scene)}
+    report = {"scene": scene.to_dict(), "builds": plan(scene), "advice": advice(scene)}
     if scene.farfield is not None:
         report["farfield"] = farfield_cost(scene) | {"layout": scene.farfield_layout()}
     if scene.sph is not None:
@@ -110,6 +110,8 @@ def cmd_check(args) -> int:
               f"h = {s['h']:.4g} m, c0 = {s['c0']:.3g} m/s")
         print(f"  dt ~{s['dt']:.3g} s, ~{s['steps']} steps, expected wall time ~{s['wall_s']:.0f} s, "
               f"memory ~{s['memory_mb']:.0f} MB")
+    for line in report["advice"]:
+        print(f"advice: {line}")
     for line in report.get("suggestions", []):
         print(f"suggestion: {line}")
     return 0

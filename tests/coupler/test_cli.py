@@ -42,6 +42,16 @@ def test_check_prints_cost_and_plan(tmp_path, capsys):
     assert "sph" not in report  # a scene without [sph] builds no SPH
 
 
+def test_check_advises_against_measured_inaccurate_wave_settings(capsys):
+    root = Path(__file__).resolve().parents[2]
+    scene = str(root / "configs" / "stokes2_intermediate.toml")
+    assert main(["check", scene, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["advice"] == []
+    assert main(["check", scene, "--json", "--set", "sph.coefh=1.0", "--set", "sph.boundary=dbc"]) == 0
+    (line,) = json.loads(capsys.readouterr().out)["advice"]
+    assert "sph.coefh = 1" in line and "'dbc'" in line
+
+
 @pytest.mark.parametrize("override, key", [
     ("farfield.order=5", "farfield.order"),
     ("farfield.nz=2", "farfield.nz"),
