@@ -91,7 +91,7 @@ class TimeSeriesFile:
     def truncate(self) -> None:
         """Drop records beyond ``n`` (a restart resumes after its checkpoint's last record)."""
         self._pending.clear()
-        with h5netcdf.File(self.path, "a") as f:
+        with h5netcdf.File(self.path, "a", locking=False) as f:
             if f.dimensions["time"].size > self.n:
                 f.resize_dimension("time", self.n)
 
@@ -105,13 +105,15 @@ class TimeSeriesFile:
             self.flush()
 
     def flush(self) -> None:
-        """Write the pending records (one open of the file)."""
+        """Write the pending records (one open of the file). The file is opened without
+        HDF5's file lock: the run is its only writer, and a user reading the file while the
+        run goes on (xarray takes a lock) must not make the run fail."""
         self._last_flush = _time.perf_counter()
         if not self._pending:
             return
         pending, self._pending = self._pending, []
         first = self.n - len(pending)
-        with h5netcdf.File(self.path, "a") as f:
+        with h5netcdf.File(self.path, "a", locking=False) as f:
             f.resize_dimension("time", self.n)
             f["time"][first:self.n] = [t for t, _ in pending]
             for name in self.series:
@@ -123,6 +125,6 @@ class TimeSeriesFile:
                 f[name][first:self.n, ...] = block
 
     def set_attrs(self, **attrs) -> None:
-        with h5netcdf.File(self.path, "a") as f:
+        with h5netcdf.File(self.path, "a", locking=False) as f:
             for k, val in attrs.items():
                 f.attrs[k] = val if isinstance(val, (str, int, float)) else json.dumps(val)

@@ -55,3 +55,27 @@ def test_buffered_records_leave_a_complete_file_and_flush_on_demand(tmp_path):
     flush_all()
     with xr.open_dataset(tmp_path / "b.nc", engine="h5netcdf") as ds:
         np.testing.assert_allclose(ds["dt"].values, 0.1 * np.arange(5))
+
+
+def test_a_reader_holding_the_file_does_not_stop_the_writer(tmp_path):
+    """xarray / h5py readers in another process take HDF5's file lock; a run flushing its
+    records meanwhile must go on (found when a progress peek at sph_gauges.nc killed a run)."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "c.nc"
+    f = TimeSeriesFile(path, coords={}, series={"dt": ()})
+    f.append(0.0, dt=1.0)
+    f.flush()
+    reader = subprocess.Popen([sys.executable, "-c", "import h5py, sys, time; h = h5py.File(sys.argv[1], 'r'); "
+                               "print('open', flush=True); time.sleep(5)", str(path)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert reader.stdout.readline().strip() == "open"
+        f.append(1.0, dt=2.0)
+        f.flush()
+    finally:
+        reader.kill()
+        reader.wait()
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        np.testing.assert_array_equal(ds["dt"].values, [1.0, 2.0])
