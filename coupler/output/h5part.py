@@ -32,7 +32,7 @@ class H5PartWriter:
 
     def truncate(self) -> None:
         """Delete snapshots numbered ``n`` and above (restart)."""
-        with h5py.File(self.path, "a") as f:
+        with h5py.File(self.path, "a", locking=False) as f:
             for k in list(f):
                 if k.startswith("Step#") and int(k.split("#")[1]) >= self.n:
                     del f[k]
@@ -41,7 +41,7 @@ class H5PartWriter:
         pos = np.asarray(pos, float)
         vel = np.asarray(vel, float)
         zeros = np.zeros(len(pos))
-        with h5py.File(self.path, "a") as f:
+        with h5py.File(self.path, "a", locking=False) as f:
             g = f.create_group(f"Step#{self.n}")
             g.attrs["TimeValue"] = float(time)
             g["x"] = pos[:, 0]
