@@ -22,8 +22,9 @@ SHAPES = {"linear": 0, "quadratic": 1, "cosine": 2}
 
 
 @njit(parallel=True, cache=True)
-def damp_velocity(pos, ptype, vel, x0, length, strength, shape_id, dt):
-    """v <- v exp(-k f(s) dt) for FLUID particles with x > x0, in place (vel: (n, dim))."""
+def damp_velocity(pos, ptype, vel, vel2, x0, length, strength, shape_id, dt):
+    """v <- v exp(-k f(s) dt) for FLUID particles with x > x0, in place, in ``vel`` and
+    ``vel2`` (both (n, dim); pass the same array twice to damp one), one factor per particle."""
     for i in prange(pos.shape[0]):
         x = pos[i, 0]
         if ptype[i] != 0 or x <= x0:
@@ -37,8 +38,11 @@ def damp_velocity(pos, ptype, vel, x0, length, strength, shape_id, dt):
         else:
             f = s * s
         fac = math.exp(-strength * f * dt)
+        same = vel2 is vel
         for k in range(vel.shape[1]):
             vel[i, k] *= fac
+            if not same:
+                vel2[i, k] *= fac
 
 
 class DampingZone:
@@ -58,9 +62,12 @@ class DampingZone:
 
     def apply(self, ps, dt: float, arrays=("vel",)) -> None:
         """Damp ``arrays`` of the FLUID particles in the zone (numba kernel)."""
-        for name in arrays:
-            damp_velocity(ps.pos, ps.ptype, ps.get(name), self.x0, self.length, self.strength,
-                          SHAPES[self.shape], dt)
+        if len(arrays) not in (1, 2):
+            raise ValueError(f"damping: one or two velocity arrays, got {arrays!r}")
+        first = ps.get(arrays[0])
+        second = ps.get(arrays[-1])
+        damp_velocity(ps.pos, ps.ptype, first, second, self.x0, self.length, self.strength,
+                      SHAPES[self.shape], dt)
 
     def apply_reference(self, ps, dt: float, arrays=("vel",)) -> None:
         """NumPy twin of :meth:`apply`."""

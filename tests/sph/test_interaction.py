@@ -135,3 +135,13 @@ def test_damping_kernel_equals_reference(shape):
     assert damped.sum() > 10
     assert np.all(ps.vel[~damped] == v0[~damped])
     assert np.all(np.abs(ps.vel[damped]) < np.abs(v0[damped]))
+
+
+def test_damping_kernel_single_array_equals_reference():
+    from sph.damping import DampingZone
+    ps, _, _ = random_set(seed=8)
+    ref = ParticleSet(ps.pos.copy(), ps.vel.copy(), ps.rho.copy(), ps.ptype.copy(), mass=ps.mass.copy())
+    zone = DampingZone(x0=4 * H, length=5 * H, strength=10.0, shape="quadratic")
+    zone.apply(ps, 0.01)
+    zone.apply_reference(ref, 0.01)
+    np.testing.assert_allclose(ps.vel, ref.vel, rtol=1e-12, atol=0)
