@@ -56,6 +56,13 @@ class SPHSection(Section):
     rho_max: float = option(1300.0, gt=0.0, units="kg m-3", doc="guard: highest allowed density")
     max_excluded_fraction: float = option(0.01, ge=0.0, le=1.0,
                                           doc="guard: stop when more than this fraction is excluded")
+    max_mach: float = option(0.3, gt=0.0, le=1.0,
+                             doc="guard: stop when a fluid speed exceeds max_mach * c0 (weak "
+                                 "compressibility needs Ma << 1; density errors grow like Ma^2)")
+    max_energy_growth: float = option(0.02, ge=0.0,
+                                      doc="guard, closed tanks (no inlet): stop when kinetic plus "
+                                          "potential energy exceeds its initial value by this fraction "
+                                          "of M g h_swl (0: off)")
     gauges: tuple[float, ...] = option((), doc="free-surface gauges, x in the SPH frame", units="m")
     probes: tuple[tuple[float, ...], ...] = option((), doc="velocity probes, [[x, z], ...]", units="m")
     track_ids: tuple[int, ...] = option((), doc="particle ids (idp) whose paths are recorded")

@@ -1,7 +1,17 @@
 """Guards: remove fluid particles that leave the domain or whose density leaves
 [rho_min, rho_max] (counted as ``excluded``, as DualSPHysics' "particles out");
 stop with :class:`GuardError` when more than ``max_excluded_fraction`` of the initial
-fluid is excluded or any position, velocity or density is not finite."""
+fluid is excluded, any position, velocity or density is not finite, or the run has
+gone unstable while its values are still finite:
+
+* Mach guard: a fluid speed above ``max_mach * c0``. The Tait closure is only valid
+  for Ma = |u| / c0 << 1 (relative density change ~ Ma^2 / 2, Monaghan 1994, J. Comput.
+  Phys. 110, 399); DualSPHysics' rule of thumb c0 >= 10 |u|_max is Ma <= 0.1.
+* Energy guard (closed tanks, no inlet or other open boundary): the scheme only
+  dissipates, so kinetic plus potential energy E = sum m (|v|^2 / 2 + g z) may not
+  rise above its initial value by more than ``max_energy_growth * M g h_swl``. An
+  unstable time step (CFL too large) pumps energy in long before a value overflows.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -17,12 +27,19 @@ class GuardError(RuntimeError):
 
 
 class Guards:
-    def __init__(self, lo, hi, rho_min: float, rho_max: float, max_fraction: float, n_fluid0: int):
+    ENERGY_EVERY = 25   # steps between energy checks
+
+    def __init__(self, lo, hi, rho_min: float, rho_max: float, max_fraction: float, n_fluid0: int,
+                 max_speed: float = np.inf, max_energy_growth: float = 0.0, energy_scale: float = 0.0):
         self.lo = np.asarray(lo, dtype=float)
         self.hi = np.asarray(hi, dtype=float)
         self.rho_min, self.rho_max = rho_min, rho_max
         self.max_fraction = max_fraction
         self.n_fluid0 = max(int(n_fluid0), 1)
+        self.max_speed = float(max_speed)
+        self.max_energy_growth = float(max_energy_growth)
+        self.energy_scale = float(energy_scale)
+        self.energy0 = None
 
     def check(self, model) -> int:
         """Remove offending particles; returns how many were removed now."""
@@ -39,7 +56,52 @@ class Guards:
                 raise GuardError(model.iteration, model.time,
                                  f"{model.excluded} particles excluded (> {self.max_fraction:g} of "
                                  f"{self.n_fluid0} fluid particles)")
+        self._check_mach(model)
+        if self.max_energy_growth > 0 and not model.boundary_conditions \
+                and model.iteration % self.ENERGY_EVERY == 0:
+            self._check_energy(model)
         return n_out
+
+    @staticmethod
+    def _fastest(model):
+        ps = model.particles
+        fl = np.flatnonzero(ps.ptype == FLUID)
+        if fl.size == 0:
+            return 0.0, None
+        v2 = np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
+        i = fl[int(np.argmax(v2))]
+        return float(np.sqrt(v2.max())), ps.pos[i]
+
+    def _check_mach(self, model) -> None:
+        if not np.isfinite(self.max_speed) or model.last_speed <= self.max_speed:
+            return
+        v, where = self._fastest(model)
+        if v <= self.max_speed:
+            return
+        c0 = model.eos.c0
+        raise GuardError(model.iteration, model.time,
+                         f"fluid speed {v:.4g} m/s at (x, z) = ({where[0]:.4g}, {where[-1]:.4g}) m "
+                         f"exceeds max_mach x c0 = {self.max_speed / c0:g} x {c0:.4g} m/s "
+                         f"(Mach {v / c0:.3f}): the run has gone unstable or the flow is too fast "
+                         f"for weak compressibility; lower sph.cfl or raise sph.coefsound")
+
+    def _check_energy(self, model) -> None:
+        ps = model.particles
+        fl = ps.ptype == FLUID
+        m = ps.mass[fl]
+        e = float(np.sum(m * (0.5 * np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
+                              + model.g * ps.pos[fl, -1])))
+        if self.energy0 is None:
+            self.energy0 = e
+            return
+        growth = (e - self.energy0) / self.energy_scale if self.energy_scale > 0 else 0.0
+        if growth > self.max_energy_growth:
+            v, where = self._fastest(model)
+            raise GuardError(model.iteration, model.time,
+                             f"mechanical energy grew by {growth:.3g} x M g h_swl (allowed "
+                             f"{self.max_energy_growth:g}) in a closed tank: the run is unstable "
+                             f"(fastest fluid particle {v:.3g} m/s at (x, z) = ({where[0]:.4g}, "
+                             f"{where[-1]:.4g}) m); lower sph.cfl")
 
 
 @njit(parallel=True, cache=True)

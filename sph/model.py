@@ -67,8 +67,12 @@ class SPHModel:
         self.domain_hi = np.array([allp[:, 0].max() + s, 1.5 * top + s])
         self.cells = CellList(self.domain_lo, self.domain_hi, s)
         n_fluid0 = particles.count(FLUID)
+        fluid_mass = float(particles.mass[particles.ptype == FLUID].sum())
         self.guards = Guards(self.domain_lo, self.domain_hi, cfg.rho_min, cfg.rho_max,
-                             cfg.max_excluded_fraction, n_fluid0)
+                             cfg.max_excluded_fraction, n_fluid0,
+                             max_speed=cfg.max_mach * self.eos.c0,
+                             max_energy_growth=cfg.max_energy_growth,
+                             energy_scale=fluid_mass * cfg.gravity * h_swl)
         self.damping = (DampingZone(cfg.tank_length - cfg.damping_length, cfg.damping_length,
                                     cfg.damping_strength, cfg.damping_shape) if cfg.damping_length > 0 else None)
         self.surface_gauges = SurfaceGauges(cfg.gauges, top, cfg.dp)
@@ -79,6 +83,7 @@ class SPHModel:
         self.iteration = 0
         self.excluded = 0
         self.last_dt = 0.0
+        self.last_speed = 0.0                 # fluid |v|max at the last force evaluation
         self.ar = np.zeros(particles.n)
         self.ace = np.zeros((particles.n, particles.dim))
         self.viscdt = np.zeros(particles.n)
@@ -176,6 +181,7 @@ class SPHModel:
         interact(ps, self.cells, self.params, self.ar, self.ace, self.viscdt, dtype=dtype, work=self._work)
         # gravity (physics.gravity) fused with the dt limits
         ace_max, vel_max, visc_max = add_gravity_and_limits(self.ace, ps.vel, self.viscdt, ps.ptype, self.g)
+        self.last_speed = float(vel_max)
         return dt_variable(self.h, self.eos.c0, self.cfg.cfl, ace_max, vel_max, visc_max)
 
     def max_speed(self) -> float:

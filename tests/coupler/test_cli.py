@@ -100,6 +100,41 @@ def test_unstable_run_stops_with_exit_3_and_readable_outputs(tmp_path, capsys):
         assert bool(ds["eta"].notnull().all())  # never NaN in the outputs
 
 
+SPH_TANK = """
+[run]
+duration = 3.0
+output_interval = 0.1
+[sph]
+dp = 0.04
+cfl = {cfl}
+tank_length = 1.0
+tank_height = 1.2
+water_depth = 1.0
+gauges = [0.5]
+"""
+
+
+def test_sph_time_step_too_large_stops_with_exit_3_before_nan(tmp_path, capsys):
+    """Still water at CFL 0.8 (dp 0.04) goes unstable while every value is still finite
+    (max |u| reached 3.4 sqrt(g h) by 3 s without a guard); the energy guard stops it
+    with a message naming the cause, and the outputs so far are readable and finite.
+    At CFL 0.6 the same tank stays at rest and runs to the end."""
+    scene = tmp_path / "tank.toml"
+    scene.write_text(SPH_TANK.format(cfl=0.8))
+    out = tmp_path / "out"
+    code = main(["run", str(scene), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 3, err
+    assert "mechanical energy grew" in err and "sph.cfl" in err
+    with xr.open_dataset(out / "sph_diagnostics.nc", engine="h5netcdf") as ds:
+        assert ds.sizes["time"] >= 2 and float(ds["time"][-1]) < 3.0
+        assert bool(ds["kinetic_energy"].notnull().all())
+    with xr.open_dataset(out / "sph_gauges.nc", engine="h5netcdf") as ds:
+        assert bool(ds["eta"].notnull().all())
+    scene.write_text(SPH_TANK.format(cfl=0.6))
+    assert main(["run", str(scene), "--out", str(tmp_path / "ok"), "--quiet"]) == 0
+
+
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 

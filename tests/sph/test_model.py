@@ -158,6 +158,39 @@ def test_guards_exclude_and_raise():
         m2.step()
 
 
+def test_mach_guard_names_speed_place_and_limit():
+    m = small_model(max_mach=0.3)
+    c0 = m.eos.c0
+    ps = m.particles
+    i = np.nonzero(ps.ptype == FLUID)[0][3]
+    ps.vel[i] = [0.29 * c0, 0.0]                # below the limit: runs
+    m.step()
+    j = np.nonzero(m.particles.ptype == FLUID)[0][3]
+    m.particles.vel[j] = [0.0, -0.5 * c0]        # Mach 0.5 > 0.3
+    with pytest.raises(GuardError) as err:       # measured at a force evaluation of the step
+        m.step()
+        m.step()
+    assert "Mach" in err.value.cause and "max_mach" in err.value.cause and "(x, z)" in err.value.cause
+
+
+def test_energy_guard_only_in_closed_tanks():
+    m = small_model(max_energy_growth=0.02)
+    for _ in range(m.guards.ENERGY_EVERY):
+        m.step()
+    assert m.guards.energy0 is not None
+    fl = m.particles.ptype == FLUID
+    m.particles.vel[fl, 0] = 1.0                 # KE = 0.5 M > 0.02 M g h_swl = 0.098 M
+    with pytest.raises(GuardError) as err:
+        for _ in range(m.guards.ENERGY_EVERY):
+            m.step()
+    assert "energy grew" in err.value.cause
+    m2 = small_model(max_energy_growth=0.02)
+    m2.boundary_conditions.append(type("Open", (), {"apply": lambda self, *a: None})())
+    m2.particles.vel[m2.particles.ptype == FLUID, 0] = 1.0
+    for _ in range(2 * m2.guards.ENERGY_EVERY):   # an open boundary may add energy
+        m2.step()
+
+
 def test_gauges_probes_diagnostics_at_rest():
     m = small_model()
     assert abs(m.gauges_eta()[0] - 0.5) < 0.5 * 0.05
