@@ -131,7 +131,18 @@ def main(argv=None) -> int:
                     help="measure finished run folders instead of running")
     args = ap.parse_args(argv)
     if args.collect:
-        return finish([collect_row(d) for d in args.collect], "finished runs", args.calibrate)
+        rows = []
+        for d in args.collect:
+            missing = [f for f in ("sph_gauges.nc", "run_info.json") if not (d / f).is_file()]
+            if missing:   # an unfinished or foreign folder: say so, keep the others
+                print(f"skipped {d}: no {' or '.join(missing)} (not a finished wavecouple run)",
+                      file=sys.stderr)
+                continue
+            rows.append(collect_row(d))
+        if not rows:
+            print("no finished run folder given", file=sys.stderr)
+            return 2
+        return finish(rows, "finished runs", args.calibrate)
     tmp = Path(tempfile.mkdtemp(prefix="wc_tradeoff_"))
     rows = []
     for hdp, coefh, inlet, ff in itertools.product(args.hdp, args.coefh, args.inlet, args.farfield):

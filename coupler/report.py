@@ -8,6 +8,9 @@ Figures (PNG, in the output folder):
 * ``displacement_<run>.png``: the last particle snapshot coloured by net
   horizontal displacement since t = 0 (Fig. 3);
 * ``mass.png``: fluid and total mass over time;
+* ``history.png`` (runs with at least 3 developed periods): per-period amplitude and
+  phase error and mean level at each gauge, and the inlet buffer's fill over time
+  (``coupler.history``), to show whether a long run's error grows;
 * ``farfield_gauges.png`` for far-field runs.
 The summary table (printed and written as ``summary.json``): amplitude and phase
 error per gauge, drift error, mass change, excluded particles, wall time.
@@ -20,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from coupler.drift import group_velocity
+from coupler.history import buffer_fill, period_history
 
 
 def _open(path):
@@ -70,6 +74,7 @@ def run_summary(d: Path) -> dict:
     from coupler.analysis import gauge_errors
 
     out = {"run": d.name}
+    wave = None
     info = d / "run_info.json"
     if info.exists():
         out.update(json.loads(info.read_text()))
@@ -87,7 +92,14 @@ def run_summary(d: Path) -> dict:
                     t_arr = start + (x + offset) / group_velocity(wave)
                     da, dphi = gauge_errors(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
                                             wave.omega, wave.period, t_start=t_arr)
-                    rows.append({"x": x, "amplitude_error": da, "phase_error_deg": dphi})
+                    row = {"x": x, "amplitude_error": da, "phase_error_deg": dphi}
+                    hist = period_history(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
+                                          wave.omega, wave.period, t_arr)
+                    if hist["t_mid"].size >= 3:
+                        row["periods"] = int(hist["t_mid"].size)
+                        row["trend_per_10_periods"] = hist["trend_per_10_periods"]
+                        row["mean_level_change"] = float(hist["mean_level"][-1] - hist["mean_level"][0])
+                    rows.append(row)
                 out["gauges"] = rows
     if (d / "drift.nc").exists():
         with _open(d / "drift.nc") as ds:
@@ -98,6 +110,13 @@ def run_summary(d: Path) -> dict:
             tm = ds["total_mass"].values if "total_mass" in ds else ds["fluid_mass"].values
             out["mass_change"] = float(tm[-1] / tm[0] - 1.0) if tm.size else float("nan")
             out["excluded"] = int(ds["excluded"].values[-1]) if ds.sizes["time"] else 0
+            if "n_buffer" in ds and ds.sizes["time"] and ds["n_buffer"].values[0] > 0:
+                # the count swings with the wave (particles cross x0 both ways): mean over
+                # the last wave period
+                tt = ds["time"].values
+                fill = buffer_fill(ds["n_buffer"].values)
+                T = wave.period if wave is not None else 0.0
+                out["buffer_fill_last_period"] = float(fill[tt >= tt[-1] - T].mean())
     return out
 
 
@@ -223,6 +242,57 @@ def _plot_mass(dirs, out: Path, lines: list) -> None:
     lines.append(f"wrote {out / 'mass.png'}")
 
 
+def _plot_history(dirs, out: Path, lines: list) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = []   # (run name, gauge x, history)
+    buffers = []
+    for d in dirs:
+        f = d / "sph_gauges.nc" if (d / "sph_gauges.nc").exists() else d / "gauges.nc"
+        if not f.exists():
+            continue
+        with _open(f) as ds:
+            scene = _scene_of(ds)
+            wave = _wave_from_scene(scene)
+            if wave is None or "eta_target" not in ds:
+                continue
+            t = ds["time"].values
+            start, offset = developed_start(scene, wave, sph_gauges=f.name == "sph_gauges.nc")
+            for g in range(ds.sizes["gauge"]):
+                x = float(ds["x"].values[g])
+                h = period_history(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g], wave.omega,
+                                   wave.period, start + (x + offset) / group_velocity(wave))
+                if h["t_mid"].size >= 3:
+                    panels.append((d.name, x, h))
+        if (d / "sph_diagnostics.nc").exists():
+            with _open(d / "sph_diagnostics.nc") as ds:
+                if "n_buffer" in ds and ds.sizes["time"] and ds["n_buffer"].values[0] > 0:
+                    buffers.append((d.name, ds["time"].values, buffer_fill(ds["n_buffer"].values)))
+    if not panels:
+        return
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    for name, x, h in panels:
+        lab = f"{name}, x = {x:.2f} m"
+        axes[0].plot(h["t_mid"], 100 * h["amplitude_error"], "o-", ms=3, label=lab)
+        axes[1].plot(h["t_mid"], h["phase_error_deg"], "o-", ms=3, label=lab)
+        axes[2].plot(h["t_mid"], 1000 * (h["mean_level"] - h["target_mean_level"]), "o-", ms=3, label=lab)
+    for name, t, fill in buffers:
+        axes[3].plot(t, fill, label=name)
+    for ax, yl in zip(axes, ("amplitude error per period [%]", "phase error per period [deg]",
+                             "mean level - target [mm]", "buffer particles / initial")):
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(yl)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(out / "history.png", dpi=110)
+    plt.close(fig)
+    lines.append(f"wrote {out / 'history.png'}")
+
+
 def format_table(rows: list[dict]) -> list[str]:
     head = f"{'run':<28} {'gauge x':>8} {'amp err':>9} {'phase':>8} {'drift buf':>10} {'drift fl':>9} " \
            f"{'mass chg':>10} {'excl':>5} {'wall s':>8}"
@@ -248,6 +318,7 @@ def make_report(dirs: list[Path], out: Path) -> list[str]:
     for d in dirs:
         _plot_displacement(d, out, lines)
     _plot_mass(dirs, out, lines)
+    _plot_history(dirs, out, lines)
     (out / "summary.json").write_text(json.dumps(rows, indent=2, default=float))
     lines.append(f"wrote {out / 'summary.json'}")
     return format_table(rows) + lines

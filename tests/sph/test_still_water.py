@@ -22,11 +22,11 @@ from sph.model import SPHModel
 from sph.particles import FLUID
 
 
-def run_still_water(dp, depth, length, duration, integrator="symplectic", boundary="dbc"):
+def run_still_water(dp, depth, length, duration, integrator="symplectic", boundary="dbc", **sph):
     sc = scene_from_dict({"run": {"duration": duration, "output_interval": duration},
                           "sph": {"dp": dp, "tank_length": length, "tank_height": 1.5 * depth,
                                   "water_depth": depth, "integrator": integrator, "boundary": boundary,
-                                  "gauges": [0.25 * length, 0.5 * length, 0.75 * length]}})
+                                  "gauges": [0.25 * length, 0.5 * length, 0.75 * length], **sph}})
     m = SPHModel.from_scene(sc)
     eta0 = m.gauges_eta()
     umax = 0.0

@@ -1,0 +1,64 @@
+"""Period-by-period history of a long run: does the error grow, does the level drift,
+does the inlet buffer empty?
+
+For each gauge and each whole wave period after the developed wave has arrived, the
+first-harmonic amplitude and phase of eta are fitted (``coupler.analysis.harmonic_fit``)
+over that one period, for the model and for the target, and the period-mean level
+eta_bar is taken. Over the periods the trend of each quantity is a least-squares line,
+reported per 10 periods; "no growing error" means the amplitude-error and phase trends
+are small against the errors themselves.
+
+The buffer history is the number of buffer particles over time relative to the
+first output. Inlet UW creates no particle (without ``refill``): buffer particles that
+cross x0 become fluid and are not replaced, so the buffer empties from its upstream
+edge and the top (where the Stokes drift is largest) at the rate of the mass flux
+through x0. ``1 - fill`` is the buffer gap.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from coupler.analysis import harmonic_fit, phase_difference_deg
+
+
+def period_history(t, eta, eta_target, omega: float, period: float, t_start: float) -> dict:
+    """Per whole period [t_start + n T, t_start + (n + 1) T]: amplitude error (relative),
+    phase error (degrees), mean level of the model and of the target.
+
+    Returns a dict of arrays (``t_mid``, ``amplitude_error``, ``phase_error_deg``,
+    ``mean_level``, ``target_mean_level``) and the trends per 10 periods."""
+    t = np.asarray(t, float)
+    eta = np.asarray(eta, float)
+    eta_target = np.asarray(eta_target, float)
+    n = int(np.floor((t[-1] - t_start) / period + 1e-9)) if t.size else 0
+    rows = []
+    for i in range(max(n, 0)):
+        lo, hi = t_start + i * period, t_start + (i + 1) * period
+        m = (t >= lo - 1e-9) & (t < hi - 1e-9)
+        if m.sum() < 8:
+            continue
+        mean_m, a_m, p_m = harmonic_fit(t[m], eta[m], omega, 3)
+        mean_t, a_t, p_t = harmonic_fit(t[m], eta_target[m], omega, 3)
+        rows.append((0.5 * (lo + hi), a_m[0] / a_t[0] - 1.0, phase_difference_deg(p_m[0], p_t[0]),
+                     mean_m, mean_t))
+    arr = np.array(rows, float).reshape(-1, 5)
+    out = {"t_mid": arr[:, 0], "amplitude_error": arr[:, 1], "phase_error_deg": arr[:, 2],
+           "mean_level": arr[:, 3], "target_mean_level": arr[:, 4]}
+    out["trend_per_10_periods"] = {
+        key: _slope(arr[:, 0], arr[:, j]) * 10 * period
+        for j, key in ((1, "amplitude_error"), (2, "phase_error_deg"), (3, "mean_level"))}
+    return out
+
+
+def _slope(x, y) -> float:
+    if len(x) < 3:
+        return float("nan")
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def buffer_fill(n_buffer) -> np.ndarray:
+    """Buffer particles relative to the first output (1: full, 0: empty)."""
+    n = np.asarray(n_buffer, float)
+    if n.size == 0 or n[0] <= 0:
+        return np.full(n.shape, np.nan)
+    return n / n[0]
