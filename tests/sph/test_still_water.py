@@ -11,7 +11,14 @@ worse (4.5e-2 m/s, from t = 0.5 s); dp 0.05 does not show it (2.8e-3 m/s). A sta
 (hexagonal) fill with the square-lattice bed starts with a large transient at the bed
 (6e-2 m/s at coefh 1, 1.8e-2 at coefh 1.2, decaying), so it is no fix as it stands.
 mDBC (short variant): the motion starts at once at the wall / free-surface corner
-(3.6e-2 m/s at t = 0.25 s, x = 0.98, z = 0.92 at dp 0.05)."""
+(3.6e-2 m/s at t = 0.25 s, x = 0.98, z = 0.92 at dp 0.05).
+
+Artificial viscosity damps the rearrangement (dp 0.02, 2 m x 1 m, 10 s, DBC, measured
+2026-12-14; max |u| after 1 s, the limit is 0.5 % sqrt(g h) = 1.566e-2 m/s):
+alpha 0.01: 1.917e-2 (Verlet); alpha 0.02: 1.454e-2 (Verlet), 1.451e-2 (symplectic);
+alpha 0.03: 1.143e-2 (Verlet). Bed pressure 1.0154-1.0156 rho g h and the surface within
+0.47 mm of its level in every case, nothing excluded. ``configs/still_water.toml`` uses
+alpha 0.02, the DualSPHysics dam-break value; the slow test runs that scene's settings."""
 import math
 
 import numpy as np
@@ -65,8 +72,15 @@ def test_still_water_coarse():
 
 @pytest.mark.slow
 def test_still_water_dp002_10s():
-    dp, depth = 0.02, 1.0
-    res = run_still_water(dp, depth, 2.0, 10.0, integrator="verlet")
+    """The issue's case with ``configs/still_water.toml`` (alpha 0.02, symplectic, DBC)."""
+    import tomllib
+    from pathlib import Path
+
+    cfg = tomllib.loads((Path(__file__).resolve().parents[2] / "configs" / "still_water.toml").read_text())["sph"]
+    dp, depth = cfg["dp"], cfg["water_depth"]
+    assert (dp, depth, cfg["tank_length"]) == (0.02, 1.0, 2.0)
+    res = run_still_water(dp, depth, cfg["tank_length"], 10.0, integrator=cfg["integrator"],
+                          boundary=cfg["boundary"], alpha=cfg["alpha"], coefh=cfg["coefh"])
     print(f"umax={res['umax']:.3e} p_bed/p_ref={res['p_bed'] / res['p_ref']:.4f} "
           f"eta err={np.abs(res['eta'] - depth).max():.2e}")
     check(res, dp, depth)
