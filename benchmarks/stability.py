@@ -10,8 +10,9 @@
   value; beyond it the run stops with a message and no NaN in its outputs;
 * SPH, time step: CFL 0.1 ... 0.4 and beyond (to 1.0) on still water: the largest stable
   value and the spurious velocity at each;
-* inlet, depth and steepness: Inlet UW on kh from 0.5 to pi and ak up to 90 %
-  of breaking (short runs): stable or a stop naming the criterion.
+* inlet, depth and steepness: Inlet UW on kh from 0.5 to pi at 30 % and 90 % of the
+  breaking height (runs of 2 developed periods at 0.5 L): stable or a stop naming the
+  criterion, with the amplitude and phase error at 0.5 L.
 Each case runs through the CLI, as a user would; the table lists exit code, the
 stop message and the error. JSON in ``benchmarks/results/stability.json``.
 """
@@ -112,28 +113,57 @@ def sph_cases(tmp: Path, quick: bool) -> list[dict]:
     return rows
 
 
+INLET_DEPTHS = {0.5: 0.5, 1.2: 1.0, math.pi: 1.0}   # kh -> depth [m]: wavelengths of 2-6 m
+
+
 def inlet_cases(tmp: Path, quick: bool) -> list[dict]:
-    from potential_flow.waves import breaking_height
+    """Inlet UW (analytic source, dp 0.04, coefh 1.5, mDBC) from shallow (kh 0.5) to deep
+    (kh pi) water at 30 % and 90 % of the breaking height: stable, or a stop naming the
+    criterion; the first-harmonic amplitude and phase error at 0.5 L over the developed
+    periods (``coupler.report.developed_start``) against the raschii target. Stokes 5th
+    order where kh >= 0.8, Fenton stream function below (Stokes is outside its
+    validity there). The depth shrinks with kh so every tank holds 1.5 L of fluid."""
+    from coupler.analysis import gauge_errors
+    from coupler.drift import group_velocity
+    from coupler.report import developed_start
+    from potential_flow.waves import breaking_height, make_wave
 
     rows = []
-    depth = 1.0
     for kh in ([0.5, 1.2, math.pi] if not quick else [1.2]):
+        depth = INLET_DEPTHS[kh]
         k = kh / depth
         L = 2 * math.pi / k
         T = 2 * math.pi / math.sqrt(9.81 * k * math.tanh(kh))
         for frac in ([0.3, 0.9] if not quick else [0.3]):
-            H = frac * breaking_height(depth, L)
+            H = round(frac * breaking_height(depth, L), 5)
             theory = "fenton" if kh < 0.8 else "stokes5"
-            data = {"run": {"duration": 3 * T, "output_interval": T / 20, "progress": False},
-                    "wave": {"theory": theory, "height": round(H, 5), "period": round(T, 5), "depth": depth},
-                    "sph": {"inlet": "uw", "dp": 0.04, "tank_length": round(1.5 * L, 3),
+            wave_keys = {"theory": theory, "height": H, "period": round(T, 5), "depth": depth}
+            wave = make_wave(theory, H, depth, period=round(T, 5))
+            x_gauge = round(0.5 * wave.length, 3)
+            t0, _ = developed_start({"sph": {"ramp_periods": 2.0}}, wave, sph_gauges=True)
+            duration = t0 + x_gauge / group_velocity(wave) + (2 if not quick else 1) * wave.period
+            data = {"run": {"duration": round(duration, 3), "output_interval": round(T / 40, 5), "progress": False},
+                    "wave": wave_keys,
+                    "sph": {"inlet": "uw", "dp": 0.04, "coefh": 1.5, "boundary": "mdbc",
+                            "tank_length": round(1.5 * wave.length + 0.5 * wave.length, 3),
                             "tank_height": round(depth + 1.6 * H + 0.1, 3), "water_depth": depth,
-                            "damping_length": round(0.5 * L, 3), "buffer_width": 0.2,
-                            "gauges": [round(0.5 * L, 3)]}}
+                            "damping_length": round(0.5 * wave.length, 3), "buffer_width": 0.25,
+                            "output_interval": round(duration, 3), "gauges": [x_gauge]}}
             out = tmp / f"inlet_kh{kh:.2f}_{frac}"
             r = run_cli(["run", str(write_scene(data, out.with_suffix(".toml"))), "--out", str(out), "--quiet"])
-            rows.append({"case": "inlet uw", "kh": kh, "H/H_break": frac, "rc": r["rc"],
-                         "message": _stop_message(r), "wall_s": r["wall_s"]})
+            row = {"case": "inlet uw", "kh": kh, "depth": depth, "H/H_break": frac, "ak": wave.k * H / 2,
+                   "rc": r["rc"], "message": _stop_message(r), "wall_s": r["wall_s"]}
+            g = out / "sph_gauges.nc"
+            if r["rc"] == 0 and g.exists():
+                import xarray as xr
+
+                with xr.open_dataset(g, engine="h5netcdf") as ds:
+                    da, dphi = gauge_errors(ds["time"].values, ds["eta"].values[:, 0], ds["eta_target"].values[:, 0],
+                                            wave.omega, wave.period, t_start=t0 + x_gauge / group_velocity(wave))
+                row.update({"amp_err": da, "phase_deg": dphi})
+            rows.append(row)
+            print(f"inlet kh {kh:.2f} H/H_break {frac}: rc {r['rc']}, amplitude {row.get('amp_err', float('nan')):+.3%}, "
+                  f"phase {row.get('phase_deg', float('nan')):+.1f} deg, {r['wall_s']:.0f} s", flush=True)
     return rows
 
 
@@ -152,6 +182,7 @@ def main(argv=None) -> int:
         rows += inlet_cases(tmp, args.quick)
     cols = [("case", "{}"), ("H/H_break", "{:.2f}"), ("ak", "{:.3f}"), ("smoothing", "{}"), ("courant", "{}"),
             ("cfl", "{}"), ("kh", "{:.2f}"), ("rc", "{}"), ("max_err/H", "{:.4f}"), ("max_u/sqrt(gh)", "{:.4f}"),
+            ("amp_err", "{:+.3f}"), ("phase_deg", "{:+.1f}"),
             ("wall_s", "{:.1f}")]
     print_table(rows, cols)
     for r in rows:

@@ -7,7 +7,11 @@ plus the travel time at the linear group velocity from the inlet), moved later s
 that t2 - t1 is a whole number of periods (orbital motion then cancels). Values
 are binned against the particle's initial height above still water, separately
 for particles that started in the buffer zone (x < x0) and in the fluid domain,
-beside the analytic u_SD(z) = c (ak)^2 cosh(2k(h + z)) / (2 sinh^2 kh).
+beside the analytic Lagrangian mean velocity u_SD(z) + U, with
+u_SD(z) = c (ak)^2 cosh(2k(h + z)) / (2 sinh^2 kh) and U the Eulerian mean current of
+the source's wave: 0 for raschii's wave (an analytic source), the return current of a
+closed far-field flume when the far field is the source (its buffer particles follow
+u_SD + U, which nearly cancel).
 """
 from __future__ import annotations
 
@@ -78,7 +82,7 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     valid = ok & alive & np.isfinite(vel)
     edges = np.linspace(-water_depth, 0.0, n_bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    out = {"depth_bin": centres, "drift_analytic": wave.stokes_drift(centres), "t2": float(t2)}
+    out = {"depth_bin": centres, "drift_analytic": wave.stokes_drift(centres) + float(getattr(wave, "current", 0.0)), "t2": float(t2)}
     for name, region in (("buffer", xi < x0), ("fluid", xi >= x0)):
         sel = valid & region
         idx = np.clip(np.digitize(zi[sel], edges) - 1, 0, n_bins - 1)

@@ -56,17 +56,21 @@ def kinematics_columns(scene) -> tuple[np.ndarray, np.ndarray]:
     lay = scene.farfield_layout()
     depth = scene.wave.depth
     crest = scene.wave.height
-    if k is not None and k.x:
-        xs = np.asarray(k.x, float)
-    elif scene.sph is not None and lay["inlet_x"] is not None:
+    grid = None
+    if scene.sph is not None and lay["inlet_x"] is not None:
         from coupler.coupled import interface_grid_for
 
-        grid = interface_grid_for(scene)
-        xs = grid.x + lay["inlet_x"]
+        grid = interface_grid_for(scene)   # already in the far-field frame
+    if k is not None and k.x:
+        xs = np.asarray(k.x, float)
+    elif grid is not None:
+        xs = grid.x
     else:
         xs = np.asarray([], float)
     if k is not None and k.z:
         zs = np.asarray(k.z, float)
+    elif grid is not None:
+        zs = grid.z   # the in-process source's nodes: a file run replays its frames
     else:
         n = scene.coupling.interface_levels if scene.coupling is not None else 24
         zs = np.linspace(-depth, 1.5 * crest, n)

@@ -163,7 +163,9 @@ class Scene:
             gen = ff.generation_zone if ff.generation_zone is not None else 0.0
             absz = ff.absorption_zone if ff.absorption_zone is not None else 0.0
         else:
-            gen = ff.generation_zone if ff.generation_zone is not None else L
+            # 2 L: with 1 L the Jacobsen zone sends out a wave 1.8 % too high (paper's Stokes
+            # wave, 16 ppw, order 6); 1.5 L: +0.7 %, 2 L: within 0.4 % (the reflection ripple)
+            gen = ff.generation_zone if ff.generation_zone is not None else 2 * L
             absz = ff.absorption_zone if ff.absorption_zone is not None else 2 * L
         inlet_x = None
         needed = gen + L  # at least one wavelength of working region

@@ -30,7 +30,7 @@ class FarfieldSection(Section):
     length: float | None = option(None, gt=0.0, units="m",
                                   doc="domain length; default sized from the zones, gauges and SPH inlet")
     generation_zone: float | None = option(None, ge=0.0, units="m",
-                                           doc="length of the generation zone at x = 0 (default 1 L)")
+                                           doc="length of the generation zone at x = 0 (default 2 L)")
     absorption_zone: float | None = option(None, ge=0.0, units="m",
                                            doc="length of the absorption zone at the far end (default 2 L)")
     ramp_periods: float = option(2.0, ge=0.0, doc="generation ramped up over this many periods")

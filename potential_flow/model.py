@@ -152,7 +152,8 @@ class PotentialFlowModel:
         if periodic and ff.length is None:
             length = target.length  # exactly one (nonlinear) wavelength
         if not periodic:
-            target = target.zero_mass_flux()  # a closed flume carries no net mass flux
+            # a closed flume carries no net mass flux; a period is the wavemaker's, kept
+            target = target.zero_mass_flux(keep="period" if w.period is not None else "length")
         bathy = None
         if scene.bathymetry is not None:
             bathy = (scene.bathymetry.x, scene.bathymetry.h)

@@ -74,6 +74,8 @@ class TargetWave:
     #: uniform current U added to raschii's solution (which has zero Eulerian mean
     #: current): u -> u + U, phi -> phi + U x, x -> x - U t. See :meth:`zero_mass_flux`.
     current: float = 0.0
+    #: Fourier terms of a Fenton wave (None for the other theories)
+    order: int | None = None
 
     @property
     def amplitude(self) -> float:
@@ -144,14 +146,43 @@ class TargetWave:
         cols = (u * w[None, :]).sum(axis=1) * 0.5 * (eta + self.depth)
         return float(cols.mean())
 
-    def zero_mass_flux(self) -> "TargetWave":
-        """The same wave in the frame of zero mean mass flux (Stokes' second definition
-        of the phase speed): a return current U = -M / h is added, the phase speed becomes
-        c + U and the period L / (c + U). For the Fenton wave c + U = Q / h (Rienecker &
-        Fenton 1981). Such a wave is what a closed flume started from rest carries."""
+    def zero_mass_flux(self, keep: str = "length") -> "TargetWave":
+        """This wave in the frame of zero mean mass flux (Stokes' second definition of the
+        phase speed): a return current U = -M / h is added and the phase speed becomes
+        c + U (for the Fenton wave c + U = Q / h, Rienecker & Fenton 1981). Such a wave is
+        what a closed flume started from rest carries.
+
+        ``keep = "length"``: the same wavelength, period L / (c + U) (a wave specified by
+        its length, as OceanWave3D's stream-function test). ``keep = "period"``: the same
+        period, as a wavemaker imposes: the wavelength L' is solved (secant) so that
+        L' / (c(L') + U(L')) = T, c(L') being raschii's zero-current phase speed for
+        that length. At the paper's Stokes wave (H 0.08 m, T 2 s, h 1 m) U = -3.1 mm/s and
+        keeping the length instead would lengthen the period by U / c = 1.2e-3, a phase
+        drift of 2.6 degrees per 10 s against the scene's T."""
+        if keep not in ("length", "period"):
+            raise ValueError(f"keep must be 'length' or 'period', got {keep!r}")
         U = self.current - self.mean_mass_flux() / self.depth
-        c_new = self.c - self.current + U
-        return replace(self, current=U, period=self.length / c_new)
+        zmf = replace(self, current=U, period=self.length / (self.c - self.current + U))
+        if keep == "length":
+            return zmf
+        T = self.period
+
+        def at_length(L):
+            w = make_wave(self.theory, self.height, self.depth, length=L, order=self.order, g=self.g)
+            return w.zero_mass_flux("length")
+
+        L0, w0 = self.length, zmf
+        L1 = L0 * T / w0.period
+        w1 = at_length(L1)
+        for _ in range(30):
+            f0, f1 = w0.period - T, w1.period - T
+            if abs(f1) <= 1e-12 * T:
+                return w1
+            if f1 == f0:
+                break
+            L0, w0, L1 = L1, w1, L1 - f1 * (L1 - L0) / (f1 - f0)
+            w1 = at_length(L1)
+        raise RuntimeError(f"zero-mass-flux wave of period {T} s: no convergence (L = {L1} m)")
 
     @cached_property
     def bernoulli_constant(self) -> float:
@@ -210,7 +241,7 @@ def make_wave(theory: str, height: float, depth: float, period: float | None = N
     L = float(model.length)
     T = float(model.period) if period is None else float(period)
     return TargetWave(theory=theory, height=height, depth=depth, period=T, length=L, g=g,
-                      _model=model)
+                      _model=model, order=(order or 20) if theory == "fenton" else None)
 
 
 def ursell_number(height: float, depth: float, length: float) -> float:

@@ -56,6 +56,23 @@ def test_file_source_run_matches_inprocess(inprocess_run, tmp_path):
     np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
 
 
+def test_kinematics_file_holds_the_inlet_interface_nodes(inprocess_run):
+    """The 0.2 s runs above see almost no wave at the inlet yet (|u| ~ 1e-10), so the
+    file must be checked where it is: on the in-process source's own interface nodes
+    (far-field frame). A double shift by inlet_x once put the columns 13 m downstream and
+    the levels on another grid; the file-source run then replayed the wrong place."""
+    from coupler.coupled import interface_grid_for
+    from coupler.scene import load_scene
+
+    scene = load_scene(SCENE, ["sph.dp=0.05"])   # the dp of QUICK: it sets the buffer width
+    grid = interface_grid_for(scene)
+    with xr.open_dataset(inprocess_run / "kinematics.nc", engine="h5netcdf") as ds:
+        np.testing.assert_allclose(ds["x"].values, grid.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ds["z"].values, grid.z, rtol=0, atol=1e-12)
+    inlet = scene.coupling.inlet_x
+    assert grid.x.min() < inlet <= grid.x.max() + 1e-12 and grid.x.min() >= inlet - 1.0
+
+
 @pytest.mark.mpi
 def test_mpi_run_equals_inprocess_to_1e12(inprocess_run, tmp_path):
     out = tmp_path / "mpi"

@@ -63,6 +63,23 @@ def test_zero_mass_flux_frame_of_fenton_wave():
     np.testing.assert_allclose(z.eta(x, 0.4), w.eta(x - z.current * 0.4, 0.4), atol=1e-12)
 
 
+@pytest.mark.parametrize("theory", ["stokes2", "fenton"])
+def test_zero_mass_flux_wave_keeps_a_wavemakers_period(theory):
+    """A flume driven at period T carries the zero-mass-flux wave of that period (its
+    wavelength adjusts); keeping the length instead changes T by U / c."""
+    w = make_wave(theory, 0.08, 1.0, period=2.0)
+    z = w.zero_mass_flux(keep="period")
+    assert z.period == pytest.approx(2.0, rel=1e-11)
+    assert abs(z.mean_mass_flux()) < 1e-10
+    assert z.current < 0 and z.current == pytest.approx(-w.mean_mass_flux() / 1.0, rel=0.02)
+    # Doppler: c' = L' / T = c_E(L') + U, and L' < L by about U / c (dispersion shifts it a little)
+    assert z.length / w.length - 1 == pytest.approx(z.current / w.c, rel=0.5)
+    x = np.linspace(0.0, z.length, 9)
+    np.testing.assert_allclose(z.eta(x, 0.7 + z.period), z.eta(x, 0.7), atol=1e-12)
+    zl = w.zero_mass_flux(keep="length")
+    assert zl.length == w.length and zl.period / 2.0 - 1 == pytest.approx(-zl.current / (w.c + zl.current), rel=1e-9)
+
+
 def test_zakharov_rhs_reproduces_exact_wave_motion():
     """For a wave of permanent form eta_t = -c eta_x; the model's eta_t and phi_s_t at
     t = 0 (Laplace solve + Zakharov conditions) against raschii's wave."""
