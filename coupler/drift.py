@@ -4,7 +4,10 @@ For every fluid and buffer particle present at t = 0 and at the end t2, the mean
 horizontal displacement velocity over [t1, t2] is (x(t2) - x(t1)) / (t2 - t1),
 where t1 is when the developed wave has reached the particle (the end of the ramp
 plus the travel time at the linear group velocity from the inlet), moved later so
-that t2 - t1 is a whole number of periods (orbital motion then cancels). Values
+that t2 - t1 is a whole number of periods (orbital motion then cancels); this needs a
+particle snapshot at t1, i.e. ``sph.output_interval`` dividing T: particles whose t1
+falls between snapshots are left out (all of them when the interval does not divide T,
+and the drift is then NaN). Values
 are binned against the particle's initial height above still water, separately
 for particles that started in the buffer zone (x < x0) and in the fluid domain,
 beside the analytic Lagrangian mean velocity u_SD(z) + U, with
@@ -79,7 +82,10 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     alive = last["id"][order[pos]] == ids0
     x2 = np.where(alive, last["x"][order[pos]], np.nan)
     vel = (x2 - x_at_t1) / (t2 - t_at)
-    valid = ok & alive & np.isfinite(vel)
+    # the orbital motion cancels only over whole periods: a particle whose t1 has no
+    # snapshot (snapshot interval not dividing T) is left out rather than biased
+    on_time = np.abs(t_at - t1) <= 1e-6 * T + 1e-9
+    valid = ok & alive & np.isfinite(vel) & on_time
     edges = np.linspace(-water_depth, 0.0, n_bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
     out = {"depth_bin": centres, "drift_analytic": wave.stokes_drift(centres) + float(getattr(wave, "current", 0.0)), "t2": float(t2)}
