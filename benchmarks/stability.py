@@ -117,7 +117,7 @@ INLET_DEPTHS = {0.5: 0.5, 1.2: 1.0, math.pi: 1.0}   # kh -> depth [m]: wavelengt
 
 
 def inlet_cases(tmp: Path, quick: bool) -> list[dict]:
-    """Inlet UW (analytic source, dp 0.04, coefh 1.5, mDBC) from shallow (kh 0.5) to deep
+    """Inlet UW (analytic source, dp 0.04, coefh 1.5, mDBC, laminar viscosity) from shallow (kh 0.5) to deep
     (kh pi) water at 30 % and 90 % of the breaking height: stable, or a stop naming the
     criterion; the first-harmonic amplitude and phase error at 0.5 L over the developed
     periods (``coupler.report.developed_start``) against the raschii target. Stokes 5th
@@ -144,7 +144,7 @@ def inlet_cases(tmp: Path, quick: bool) -> list[dict]:
             duration = t0 + x_gauge / group_velocity(wave) + (2 if not quick else 1) * wave.period
             data = {"run": {"duration": round(duration, 3), "output_interval": round(T / 40, 5), "progress": False},
                     "wave": wave_keys,
-                    "sph": {"inlet": "uw", "dp": 0.04, "coefh": 1.5, "boundary": "mdbc",
+                    "sph": {"inlet": "uw", "dp": 0.04, "coefh": 1.5, "boundary": "mdbc", "viscosity": "laminar",
                             "tank_length": round(1.5 * wave.length + 0.5 * wave.length, 3),
                             "tank_height": round(depth + 1.6 * H + 0.1, 3), "water_depth": depth,
                             "damping_length": round(0.5 * wave.length, 3), "buffer_width": 0.25,

@@ -8,6 +8,8 @@
 """
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 
 
@@ -43,7 +45,36 @@ def advice(scene) -> list[str]:
                      "travel too fast and lose height (measured on stokes2_intermediate at dp 0.04: -11/-17/-24 % "
                      "and -10/-25/-40 deg at 0.5/1.0/1.5 L with coefh 1 and DBC, -2/-6/-10 % and within 2 deg with "
                      "coefh 1.5 and mDBC); refining dp does not remove it")
+    if sph is not None and sph.inlet != "none" and sph.viscosity == "artificial" and sph.alpha > 0 \
+            and scene.wave is not None:
+        loss, nu = artificial_viscosity_loss(scene)
+        far = max(sph.gauges) if sph.gauges else sph.tank_length - sph.damping_length
+        at_far = 1.0 - math.exp(-loss * far)
+        if at_far > 0.01:
+            lines.append(f"sph.alpha = {sph.alpha:g}: artificial viscosity acts on the wave as nu = alpha h c0 / 8 "
+                         f"= {nu:.2g} m2/s and damps it by 2 nu k^2 / c_g = {100 * loss:.2g} % per metre, "
+                         f"{100 * at_far:.1f} % at x = {far:g} m (measured at dp 0.04, coefh 1.5, mDBC: 1.2 %/m "
+                         "against 1.0 %/m predicted); sph.viscosity = 'laminar' removed it there (-0.2/-1.6/-2.2 % "
+                         "instead of -1.9/-5.8/-9.6 % at 0.5/1.0/1.5 L)")
     return lines
+
+
+def artificial_viscosity_loss(scene) -> tuple[float, float]:
+    """(spatial amplitude decay rate [1/m], equivalent viscosity [m2/s]) of the scene's
+    wave under Monaghan's artificial viscosity.
+
+    In 2D the artificial viscosity term is a kinematic viscosity nu = alpha h c0 / 8
+    (Monaghan 2005, Rep. Prog. Phys. 68, 1703, sec. 4); a linear wave under viscosity nu
+    decays in time at 2 nu k^2 (Lamb 1932, art. 348) and so along its path at
+    2 nu k^2 / c_g."""
+    from coupler.coupled import target_wave
+    from coupler.drift import group_velocity
+
+    sph = scene.sph
+    c0 = sph.coefsound * math.sqrt(sph.gravity * sph.water_depth)
+    nu = sph.alpha * sph.h * c0 / 8.0
+    wave = target_wave(scene)
+    return 2.0 * nu * wave.k ** 2 / group_velocity(wave), nu
 
 
 def build_simulation(scene, out: Path, progress: bool = True):

@@ -50,6 +50,35 @@ def test_check_advises_against_measured_inaccurate_wave_settings(capsys):
     assert main(["check", scene, "--json", "--set", "sph.coefh=1.0", "--set", "sph.boundary=dbc"]) == 0
     (line,) = json.loads(capsys.readouterr().out)["advice"]
     assert "sph.coefh = 1" in line and "'dbc'" in line
+    assert main(["check", scene, "--json", "--set", "sph.viscosity=artificial", "--set", "sph.alpha=0.01",
+                 "--set", "sph.dp=0.04"]) == 0
+    (line,) = json.loads(capsys.readouterr().out)["advice"]
+    # nu = alpha h c0 / 8 with h = 1.5 sqrt(2) 0.04 m, c0 = 20 sqrt(9.81 * 1) m/s
+    assert "nu = alpha h c0 / 8 = 0.0066 m2/s" in line and "7.7 % at x = 7.845 m" in line
+
+
+def test_artificial_viscosity_loss_against_lamb():
+    """Viscous decay of a linear wave, independently: the energy dissipation of a
+    progressive wave in deep water is 2 mu k^2 (u^2 + w^2) integrated over depth
+    (Lamb 1932, art. 348), i.e. amplitude decay 2 nu k^2 in time; our helper divides by
+    c_g for the decay along the path (c_g = c (1 + 2kh / sinh 2kh) / 2 from linear theory,
+    k from the scene's wavelength)."""
+    import math
+
+    from coupler.build import artificial_viscosity_loss
+    from coupler.scene import load_scene
+
+    root = Path(__file__).resolve().parents[2]
+    sc = load_scene(root / "configs" / "stokes2_deep.toml", ["sph.viscosity=artificial", "sph.alpha=0.02"])
+    loss, nu = artificial_viscosity_loss(sc)
+    sph = sc.sph
+    assert nu == pytest.approx(0.02 * 1.5 * math.sqrt(2) * sph.dp * sph.coefsound * math.sqrt(9.81 * sph.water_depth) / 8)
+    from coupler.coupled import target_wave
+
+    w = target_wave(sc)
+    k, kh, c = w.k, w.k * sc.wave.depth, w.c
+    cg = 0.5 * c * (1 + 2 * kh / math.sinh(2 * kh))
+    assert loss == pytest.approx(2 * nu * k ** 2 / cg, rel=1e-3)
 
 
 @pytest.mark.parametrize("override, key", [
