@@ -88,6 +88,8 @@ def collect_row(out: Path) -> dict:
     duration = scene["run"]["duration"]
     return {"settings": {"H/dp": round(wave["height"] / sph["dp"], 3), "dp": sph["dp"], "coefh": sph["coefh"],
                          "boundary": sph["boundary"], "integrator": sph["integrator"], "inlet": sph["inlet"],
+                         "viscosity": (f"alpha {sph['alpha']:g}" if sph.get("viscosity", "artificial") == "artificial"
+                                       else f"laminar {sph.get('nu', 1e-6):g}"),
                          "farfield": farfield},
             "rc": 0, "wall_s": info["wall_time_s"], "duration": duration, "run": str(out),
             "errors": measure(out), "wall_per_sim_s": info["wall_time_s"] / duration,
@@ -173,7 +175,8 @@ def main(argv=None) -> int:
 def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None = None) -> int:
     table = [{**r["settings"], **r["errors"], "wall_per_sim_s": r["wall_per_sim_s"], "rc": r["rc"]} for r in rows]
     print(f"\nspeed-accuracy trade, {what}")
-    print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("boundary", "{}"), ("farfield", "{}"),
+    print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("boundary", "{}"), ("viscosity", "{}"),
+                        ("integrator", "{}"), ("farfield", "{}"),
                         ("amplitude", "{:.3f}"), ("phase", "{:.1f}"), ("drift", "{:.3f}"),
                         ("wall_per_sim_s", "{:.1f}"), ("rc", "{}")])
     path = write_json("tradeoff", {"duration": duration, "rows": rows})
