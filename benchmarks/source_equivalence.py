@@ -10,7 +10,10 @@ every ``[sph]`` key equal. The file source replays the frames of the in-process 
 
 Per SPH gauge over the developed part (coupler.report.developed_start): the
 first-harmonic amplitude and phase of the far-field-source run relative to the
-analytic-source run, and max |eta_ff - eta_analytic| / H. Criterion (issue 4): the
+analytic-source run, and max |eta_ff - eta_analytic| / H, after delaying the
+analytic run by the phase difference of the two runs' own targets (the inlet sits at
+another phase of the far field's wave, which is also the closed flume's
+zero-mass-flux wave). Criterion (issue 4): the
 series agree within 2 %. Prints a table, writes
 ``benchmarks/results/source_equivalence.json``.
 """
@@ -72,10 +75,19 @@ def compare(dirs: dict[str, Path]) -> list[dict]:
         ea, ef = an["eta"].values[:n, g], ff["eta"].values[:n, g]
         row = {"x": x, "window_s": float(t[m][-1] - t[m][0]) if m.sum() else 0.0}
         if m.sum() >= 8:
-            _, aa, pa = harmonic_fit(t[m], ea[m], wave.omega, 3)
+            # The two runs place the SPH inlet at different phases of the wave (the analytic
+            # source has its phase origin at the inlet, the far field at its x = inlet_x, and
+            # the far field carries the zero-mass-flux wave): their own targets differ by a
+            # phase delta. The analytic run is delayed by delta / omega before comparing.
+            _, _, pta = harmonic_fit(t[m], an["eta_target"].values[:n, g][m], wave.omega, 3)
+            _, _, ptf = harmonic_fit(t[m], ff["eta_target"].values[:n, g][m], wave.omega, 3)
+            delta = np.radians(phase_difference_deg(ptf[0], pta[0]))
+            ea_shift = np.interp(t - delta / wave.omega, t, ea)
+            _, aa, pa = harmonic_fit(t[m], ea_shift[m], wave.omega, 3)
             _, af, pf = harmonic_fit(t[m], ef[m], wave.omega, 3)
-            row.update(amplitude_ratio=float(af[0] / aa[0]), phase_diff_deg=phase_difference_deg(pf[0], pa[0]),
-                       max_diff_over_H=float(np.max(np.abs(ef[m] - ea[m])) / wave.height))
+            row.update(target_phase_offset_deg=float(np.degrees(delta)),
+                       amplitude_ratio=float(af[0] / aa[0]), phase_diff_deg=phase_difference_deg(pf[0], pa[0]),
+                       max_diff_over_H=float(np.max(np.abs(ef[m] - ea_shift[m])) / wave.height))
         rows.append(row)
     return rows
 
@@ -86,7 +98,13 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=16.0)
     ap.add_argument("--inlet", default="uw")
     ap.add_argument("--keep", type=Path, default=None, help="keep the run folders here")
+    ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
+                    help="only compare DIR/analytic and DIR/farfield of an earlier --keep run")
     args = ap.parse_args(argv)
+    if args.compare is not None:
+        dirs = {k: args.compare / k for k in ("analytic", "farfield")}
+        walls = {k: json.loads((d / "run_info.json").read_text())["wall_time_s"] for k, d in dirs.items()}
+        return report(compare(dirs), args, walls, dirs)
     base = args.keep or Path(tempfile.mkdtemp(prefix="wc_source_"))
     dirs, walls = {}, {}
     for name, data in scenes(args.dp, args.duration, args.inlet).items():
@@ -97,12 +115,15 @@ def main(argv=None) -> int:
             return 1
         dirs[name] = out
         walls[name] = json.loads((out / "run_info.json").read_text())["wall_time_s"]
-    rows = compare(dirs)
+    return report(compare(dirs), args, walls, dirs)
+
+
+def report(rows, args, walls, dirs) -> int:
     print(f"\nfar-field source against analytic source, dp {args.dp}, {args.duration} s, inlet {args.inlet}")
-    print_table(rows, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("amplitude_ratio", "{:.4f}"),
-                       ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}")])
+    print_table(rows, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("target_phase_offset_deg", "{:.1f}"),
+                       ("amplitude_ratio", "{:.4f}"), ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}")])
     ok = all(abs(r.get("amplitude_ratio", np.nan) - 1) <= 0.02 and r.get("max_diff_over_H", np.nan) <= 0.02
-             for r in rows)
+             for r in rows if r["window_s"] > 0)
     print(f"within 2 %: {ok}; SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
     path = write_json("source_equivalence", {"dp": args.dp, "duration": args.duration, "inlet": args.inlet,
                                              "rows": rows, "within_2_percent": ok, "wall_s": walls,
