@@ -25,6 +25,8 @@ def plan(scene) -> list[str]:
         if scene.sph.inlet != "none":
             if scene.farfield is None and transport != "file":
                 src = "analytic source (no [farfield]): the scene's [wave] through raschii"
+                if scene.sph.analytic_frame == "zero_mass_flux":
+                    src += ", in the closed flume's zero-mass-flux frame (return current)"
             elif transport == "file":
                 src = f"file source: {scene.coupling.file}"
             else:

@@ -88,7 +88,9 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     valid = ok & alive & np.isfinite(vel) & on_time
     edges = np.linspace(-water_depth, 0.0, n_bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    out = {"depth_bin": centres, "drift_analytic": wave.stokes_drift(centres) + float(getattr(wave, "current", 0.0)), "t2": float(t2)}
+    u_sd = wave.stokes_drift(centres)
+    out = {"depth_bin": centres, "stokes_drift": u_sd,
+           "drift_analytic": u_sd + float(getattr(wave, "current", 0.0)), "t2": float(t2)}
     for name, region in (("buffer", xi < x0), ("fluid", xi >= x0)):
         sel = valid & region
         idx = np.clip(np.digitize(zi[sel], edges) - 1, 0, n_bins - 1)
@@ -101,11 +103,15 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
 
 
 def depth_averaged_error(drift: dict, region: str = "buffer") -> float:
-    """Relative error of the depth-averaged drift against the analytic one (bins with particles)."""
+    """Error of the depth-averaged drift against the analytic u_SD + U, relative to the
+    depth-averaged Stokes drift u_SD (bins with particles). With U = 0 this is
+    mean(drift) / mean(u_SD) - 1; with a return current the net drift is nearly zero
+    and only the Stokes part is a meaningful scale."""
     m = drift[f"count_{region}"] > 0
     if not m.any():
         return float("nan")
-    return float(np.mean(drift[f"drift_{region}"][m]) / np.mean(drift["drift_analytic"][m]) - 1.0)
+    u_sd = drift.get("stokes_drift", drift["drift_analytic"])
+    return float((np.mean(drift[f"drift_{region}"][m]) - np.mean(drift["drift_analytic"][m])) / np.mean(u_sd[m]))
 
 
 def write_drift(path: str | Path, drift: dict, attrs: dict) -> None:
@@ -115,7 +121,7 @@ def write_drift(path: str | Path, drift: dict, attrs: dict) -> None:
 
     ds = xr.Dataset(
         {k: ("depth_bin", np.asarray(drift[k]), cf(k)) for k in
-         ("drift_buffer", "drift_fluid", "drift_analytic", "count_buffer", "count_fluid")},
+         ("drift_buffer", "drift_fluid", "drift_analytic", "stokes_drift", "count_buffer", "count_fluid")},
         coords={"depth_bin": ("depth_bin", drift["depth_bin"], cf("depth_bin"))},
         attrs={**attrs, "t2": drift["t2"],
                "buffer_depth_averaged_error": depth_averaged_error(drift, "buffer"),

@@ -51,6 +51,12 @@ class SPHSection(Section):
     time_interpolation: str = option("linear", choices=("linear", "hermite"),
                                      doc="interpolation between kinematics frames")
     ramp_periods: float = option(2.0, ge=0.0, doc="analytic inlet source: wave ramped up over this many periods")
+    analytic_frame: str = option("zero_current", choices=("zero_current", "zero_mass_flux"),
+                                 doc="analytic inlet source: raschii's wave as it is (zero Eulerian mean "
+                                     "current, the paper's set-up; its Stokes drift carries mass into the "
+                                     "closed SPH tank) or the closed flume's zero-mass-flux wave of the same "
+                                     "period (return current U = -M/h, no net inflow; a far-field source "
+                                     "always delivers this one)")
     gauge_offset: float = option(3.0, gt=0.0, doc="InOut U+: eta_SPH gauge this many dp inside the fluid")
     rho_min: float = option(700.0, gt=0.0, units="kg m-3", doc="guard: lowest allowed density")
     rho_max: float = option(1300.0, gt=0.0, units="kg m-3", doc="guard: highest allowed density")

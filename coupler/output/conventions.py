@@ -34,7 +34,9 @@ CF: dict[str, dict[str, str]] = {
     "depth_bin": dict(units="m", long_name="initial height above still-water level (bin centre)", axis="Z"),
     "drift_buffer": dict(units="m s-1", long_name="mean horizontal drift velocity of buffer-zone particles"),
     "drift_fluid": dict(units="m s-1", long_name="mean horizontal drift velocity of fluid-domain particles"),
-    "drift_analytic": dict(units="m s-1", long_name="second-order Stokes drift c (ak)^2 cosh(2k(h+z))/(2 sinh^2 kh)"),
+    "drift_analytic": dict(units="m s-1", long_name="Lagrangian mean velocity u_SD + U of the source's wave "
+                                                   "(U: its Eulerian mean current)"),
+    "stokes_drift": dict(units="m s-1", long_name="second-order Stokes drift c (ak)^2 cosh(2k(h+z))/(2 sinh^2 kh)"),
 }
 
 
