@@ -160,6 +160,12 @@ def write_drift_file(scene, out: Path) -> None:
     sph = scene.sph
     wave = target_wave(scene)
     ramp = (scene.farfield.ramp_periods if scene.farfield is not None else sph.ramp_periods) * wave.period
+    if scene.farfield is not None:
+        # a far field's developed wave first crosses its tank to the inlet (as in
+        # coupler.report.developed_start); before that the buffer sees the ramp's front
+        from coupler.drift import group_velocity
+
+        ramp += x_offset(scene) / group_velocity(wave)
     x_end = sph.tank_length - sph.damping_length
     drift = measure_drift(out / "particles.h5part", wave, x0=0.0, water_depth=sph.water_depth,
                           ramp_time=ramp + 2 * wave.period, x_end=x_end)
