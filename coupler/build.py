@@ -71,9 +71,10 @@ def artificial_viscosity_loss(scene) -> tuple[float, float]:
     2 nu k^2 / c_g."""
     from coupler.coupled import target_wave
     from coupler.drift import group_velocity
+    from sph.eos import TaitEOS
 
     sph = scene.sph
-    c0 = sph.coefsound * math.sqrt(sph.gravity * sph.water_depth)
+    c0 = TaitEOS.from_swl(sph.rho0, sph.coefsound, sph.gravity, sph.water_depth).c0
     nu = sph.alpha * sph.h * c0 / 8.0
     wave = target_wave(scene)
     return 2.0 * nu * wave.k ** 2 / group_velocity(wave), nu

@@ -63,18 +63,13 @@ def target_wave(scene):
     non-periodic far field delivers it (or ``sph.analytic_frame = "zero_mass_flux"``),
     the same wave in the zero-mass-flux frame of a closed flume, with its return current
     (the far field's own target, ``PotentialFlowModel.from_scene``)."""
-    from potential_flow.waves import make_wave
+    from potential_flow.waves import scene_wave
 
-    w = scene.wave
-    wave = make_wave(w.theory, w.height, w.depth, period=w.period, length=w.wavelength, order=w.fenton_order,
-                     g=w.gravity)
     ff = scene.farfield
     closed_flume = ff is not None and ff.boundary != "periodic"
     if ff is None and scene.sph is not None and scene.sph.analytic_frame == "zero_mass_flux":
         closed_flume = True
-    if closed_flume:
-        wave = wave.zero_mass_flux(keep="period" if w.period is not None else "length")
-    return wave
+    return scene_wave(scene.wave, closed_flume)
 
 
 class FarfieldWithOutputs:

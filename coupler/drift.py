@@ -110,8 +110,8 @@ def depth_averaged_error(drift: dict, region: str = "buffer") -> float:
     m = drift[f"count_{region}"] > 0
     if not m.any():
         return float("nan")
-    u_sd = drift.get("stokes_drift", drift["drift_analytic"])
-    return float((np.mean(drift[f"drift_{region}"][m]) - np.mean(drift["drift_analytic"][m])) / np.mean(u_sd[m]))
+    return float((np.mean(drift[f"drift_{region}"][m]) - np.mean(drift["drift_analytic"][m]))
+                 / np.mean(drift["stokes_drift"][m]))
 
 
 def write_drift(path: str | Path, drift: dict, attrs: dict) -> None:

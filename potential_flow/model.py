@@ -27,7 +27,7 @@ from .laplace import LaplaceSolver
 from .relaxation import RelaxationZones
 from .stencils import derivative_matrix, lagrange_weights, stencil_weights
 from .timestepping import RK4, rk_step
-from .waves import TargetWave, make_wave
+from .waves import TargetWave, scene_wave
 
 
 def linear_phase_speed(g: float, k: float, h: float) -> float:
@@ -145,15 +145,12 @@ class PotentialFlowModel:
         optional [bathymetry]); the domain comes from ``scene.farfield_layout()``."""
         ff, w = scene.farfield, scene.wave
         lay = scene.farfield_layout()
-        target = make_wave(w.theory, w.height, w.depth, period=w.period, length=w.wavelength,
-                           order=w.fenton_order, g=w.gravity)
         periodic = ff.boundary == "periodic"
+        # a closed flume carries no net mass flux; a period is the wavemaker's, kept
+        target = scene_wave(w, not periodic)
         length = lay["length"]
         if periodic and ff.length is None:
             length = target.length  # exactly one (nonlinear) wavelength
-        if not periodic:
-            # a closed flume carries no net mass flux; a period is the wavemaker's, kept
-            target = target.zero_mass_flux(keep="period" if w.period is not None else "length")
         bathy = None
         if scene.bathymetry is not None:
             bathy = (scene.bathymetry.x, scene.bathymetry.h)

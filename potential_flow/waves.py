@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -242,6 +242,21 @@ def make_wave(theory: str, height: float, depth: float, period: float | None = N
     T = float(model.period) if period is None else float(period)
     return TargetWave(theory=theory, height=height, depth=depth, period=T, length=L, g=g,
                       _model=model, order=(order or 20) if theory == "fenton" else None)
+
+
+@lru_cache(maxsize=32)
+def scene_wave(wave_section, closed_flume: bool) -> TargetWave:
+    """The target wave of a scene's ``[wave]`` section (a frozen, hashable dataclass):
+    raschii's wave, or in a closed flume its zero-mass-flux version, keeping the period
+    when the scene gives one (a wavemaker's) and the wavelength otherwise. Cached: the
+    far field and the coupler ask for the same wave, and the period-keeping version is
+    a secant solve over raschii waves."""
+    w = wave_section
+    wave = make_wave(w.theory, w.height, w.depth, period=w.period, length=w.wavelength,
+                     order=w.fenton_order, g=w.gravity)
+    if closed_flume:
+        wave = wave.zero_mass_flux(keep="period" if w.period is not None else "length")
+    return wave
 
 
 def ursell_number(height: float, depth: float, length: float) -> float:

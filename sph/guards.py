@@ -86,11 +86,7 @@ class Guards:
                          f"for weak compressibility; lower sph.cfl or raise sph.coefsound")
 
     def _check_energy(self, model) -> None:
-        ps = model.particles
-        fl = ps.ptype == FLUID
-        m = ps.mass[fl]
-        e = float(np.sum(m * (0.5 * np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
-                              + model.g * ps.pos[fl, -1])))
+        e = sum(model.fluid_energies())
         if self.energy0 is None:
             self.energy0 = e
             return

@@ -235,13 +235,19 @@ class SPHModel:
         ps = self.particles
         return float(ps.pos[ps.ptype == FLUID, 0].max())
 
-    def diagnostics(self) -> dict:
+    def fluid_energies(self) -> tuple[float, float]:
+        """(kinetic, potential) energy of the fluid particles: sum m |v|^2 / 2, sum m g z."""
         ps = self.particles
         fl = ps.ptype == FLUID
         m = ps.mass[fl]
         v2 = np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
-        d = dict(fluid_mass=float(m.sum()), kinetic_energy=float(0.5 * np.sum(m * v2)),
-                 potential_energy=float(np.sum(m * self.g * ps.pos[fl, -1])), dt=self.last_dt,
+        return float(0.5 * np.sum(m * v2)), float(np.sum(m * self.g * ps.pos[fl, -1]))
+
+    def diagnostics(self) -> dict:
+        ps = self.particles
+        fl = ps.ptype == FLUID
+        ke, pe = self.fluid_energies()
+        d = dict(fluid_mass=float(ps.mass[fl].sum()), kinetic_energy=ke, potential_energy=pe, dt=self.last_dt,
                  max_speed=self.max_speed(), n_fluid=int(fl.sum()), n_boundary=ps.count(BOUNDARY),
                  n_buffer=ps.count(BUFFER), excluded=self.excluded, time=self.time, iteration=self.iteration)
         # open boundaries (sph.inlets) add their mass bookkeeping: total and buffer mass
