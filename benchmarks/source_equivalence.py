@@ -103,6 +103,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.compare is not None:
         dirs = {k: args.compare / k for k in ("analytic", "farfield")}
+        missing = [str(d / f) for d in dirs.values() for f in ("run_info.json", "sph_gauges.nc")
+                   if not (d / f).is_file()]
+        if missing:
+            print(f"--compare {args.compare}: not a kept run (missing {', '.join(missing)})", file=sys.stderr)
+            return 2
         walls = {k: json.loads((d / "run_info.json").read_text())["wall_time_s"] for k, d in dirs.items()}
         return report(compare(dirs), args, walls, dirs)
     base = args.keep or Path(tempfile.mkdtemp(prefix="wc_source_"))
