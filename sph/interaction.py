@@ -25,6 +25,7 @@ scalar loop over separate arrays on the dam break, 2.3 -> 1.5 ms per interaction
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numba import njit, prange, types
@@ -130,76 +131,129 @@ def _bits_float(typingctx, i, like):
 
 
 # packed particle record: one row of 8 values (one 64-byte cache line in float64) per
-# particle, so that each neighbour costs one gather of a line
-P_X, P_Z, P_VX, P_VZ, P_RHO, P_P, P_M, P_ISB = range(8)
+# particle, so that each neighbour costs one gather of a line; the volume V = m / rho is
+# stored rather than the mass (one division per particle instead of one per pair), with
+# a negative sign on boundary particles (one gather fewer than a separate flag); the last
+# value of the record is padding
+P_X, P_Z, P_VX, P_VZ, P_RHO, P_P, P_V, P_FREE = range(8)
 
 
 @njit(parallel=True, cache=True)
 def _pack(pos, vel, rho, p, mass, ptype, out):
-    """Fill ``out[i] = (x, z, vx, vz, rho, p, m, is_boundary)`` in the dtype of ``out``."""
-    for i in prange(pos.shape[0]):
+    """Fill ``out[i] = (x, z, vx, vz, rho, p, +-m / rho, 0)`` (volume negative on boundary
+    particles) in the dtype of ``out``;
+    the extra last row is the sentinel of the padded neighbour rows: massless, at rest,
+    far beyond every support (x = 1e4 m), so each of its terms is exactly zero."""
+    n = pos.shape[0]
+    out[n, P_X] = 1.0e4
+    out[n, P_Z] = 0.0
+    out[n, P_VX] = 0.0
+    out[n, P_VZ] = 0.0
+    out[n, P_RHO] = 1000.0
+    out[n, P_P] = 0.0
+    out[n, P_V] = 0.0
+    out[n, P_FREE] = 0.0
+    for i in prange(n):
         out[i, P_X] = pos[i, 0]
         out[i, P_Z] = pos[i, 1]
         out[i, P_VX] = vel[i, 0]
         out[i, P_VZ] = vel[i, 1]
         out[i, P_RHO] = rho[i]
         out[i, P_P] = p[i]
-        out[i, P_M] = mass[i]
-        out[i, P_ISB] = 1.0 if ptype[i] == 1 else 0.0
+        vol = mass[i] / rho[i]
+        out[i, P_V] = -vol if ptype[i] == 1 else vol
+        out[i, P_FREE] = 0.0
 
 
-@njit(parallel=True, cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz", "arcp"})
-def _interact_packed(D, ptype, nl_count, nl, kernel_id, visc_mode, ddt_mode, ddt_bound, bound_continuity, cst,
-                     ar, ace, viscdt):
-    """The fused gather loop over the Verlet list on packed records ``D`` (float64 or
-    float32: all pair arithmetic in D's dtype, constants from ``cst`` in the same dtype).
+@lru_cache(maxsize=None)
+def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
+    """The fused loop compiled for one kernel, viscosity and density-diffusion model.
 
-    The inner loops are branch-free (pairs beyond the support get a zero kernel gradient;
-    selects instead of ifs) so that LLVM vectorises them with gathers (AVX2/AVX-512);
-    sums may be reassociated (fastmath reassoc/contract, no nnan/ninf: guards rely on
-    NaN propagating). The boundary rows of the list hold no boundary neighbours.
+    The three choices are closure constants, so each combination a scene uses is
+    compiled once (and cached on disk: numba keys the cache on the closure values) with
+    the other models' branches removed from the vector loop: fewer live registers and
+    no computed-and-discarded division (the cubic spline's 1/r).
     """
-    n = D.shape[0]
-    zero = cst[C_ZERO]
-    one = cst[C_ONE]
-    sup2 = cst[C_SUP2]
-    invh = cst[C_INVH]
-    eta2 = cst[C_ETA2]
-    avc2 = cst[C_AVC2]
-    nu4 = cst[C_NU4]
-    rho0 = cst[C_RHO0]
-    ddtgz = cst[C_DDTGZ]
-    s1 = cst[C_S1]
-    s2 = cst[C_S2]
-    s3 = cst[C_S3]
-    s4 = cst[C_S4]
-    s5 = cst[C_S5]
-    lam = visc_mode == 1
-    use_ddt = ddt_mode != 0
-    fourtakas = ddt_mode == 2
-    for a in prange(n):
-        ta = ptype[a]
-        if ta == 2 or (ta == 1 and not bound_continuity):
-            ar[a] = 0.0
-            ace[a, 0] = 0.0
-            ace[a, 1] = 0.0
-            viscdt[a] = 0.0
-            continue
-        xa = D[a, P_X]
-        za = D[a, P_Z]
-        vxa = D[a, P_VX]
-        vza = D[a, P_VZ]
-        rhoa = D[a, P_RHO]
-        pa = D[a, P_P]
-        kn = nl_count[a]
-        ar_a = zero
-        # branch-free running max: non-negative floats order like their bit patterns,
-        # and an integer max reduction vectorises (a float max does not)
-        vbits = _float_bits(zero)
-        if ta == 1:
-            # boundary particle (DBC): continuity and the dt term, fluid / buffer neighbours
+    lam = visc_mode == VISC_LAMINAR
+    use_ddt = ddt_mode != DDT_NONE
+    fourtakas = ddt_mode == DDT_FOURTAKAS
+
+    @njit(parallel=True, cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz", "arcp"})
+    def loop(D, ptype, nl_count, nl, ddt_bound, bound_continuity, cst, ar, ace, viscdt):
+        """The fused gather loop over the Verlet list on packed records ``D`` (float64 or
+        float32: all pair arithmetic in D's dtype, constants from ``cst`` in the same dtype).
+
+        The inner loops are branch-free (pairs beyond the support get a zero kernel gradient;
+        selects instead of ifs) so that LLVM vectorises them with gathers (AVX2/AVX-512);
+        sums may be reassociated (fastmath reassoc/contract, no nnan/ninf: guards rely on
+        NaN propagating). The boundary rows of the list hold no boundary neighbours.
+        """
+        n = ptype.shape[0]
+        zero = cst[C_ZERO]
+        one = cst[C_ONE]
+        sup2 = cst[C_SUP2]
+        invh = cst[C_INVH]
+        eta2 = cst[C_ETA2]
+        avc2 = cst[C_AVC2]
+        nu4 = cst[C_NU4]
+        rho0 = cst[C_RHO0]
+        ddtgz = cst[C_DDTGZ]
+        s1 = cst[C_S1]
+        s2 = cst[C_S2]
+        s3 = cst[C_S3]
+        s4 = cst[C_S4]
+        s5 = cst[C_S5]
+        for a in prange(n):
+            ta = ptype[a]
+            if ta == 2 or (ta == 1 and not bound_continuity):
+                ar[a] = 0.0
+                ace[a, 0] = 0.0
+                ace[a, 1] = 0.0
+                viscdt[a] = 0.0
+                continue
+            xa = D[a, P_X]
+            za = D[a, P_Z]
+            vxa = D[a, P_VX]
+            vza = D[a, P_VZ]
+            rhoa = D[a, P_RHO]
+            pa = D[a, P_P]
+            kn = nl_count[a]
+            ar_a = zero
+            # branch-free running max: non-negative floats order like their bit patterns,
+            # and an integer max reduction vectorises (a float max does not)
+            vbits = _float_bits(zero)
+            if ta == 1:
+                # boundary particle (DBC): continuity and the dt term, fluid / buffer neighbours
+                for k in range(kn):
+                    b = np.uint32(nl[a, k])
+                    dx = xa - D[b, P_X]
+                    dz = za - D[b, P_Z]
+                    r2 = dx * dx + dz * dz
+                    inside = r2 < sup2
+                    r = np.sqrt(r2)
+                    fac = _fac_c(kernel_id, r, r * invh, cst)
+                    fac = fac if inside else zero
+                    dvx = vxa - D[b, P_VX]
+                    dvz = vza - D[b, P_VZ]
+                    dot = dx * dvx + dz * dvz
+                    ar_a += abs(D[b, P_V]) * dot * fac
+                    d = dot / (r2 + eta2)
+                    d = d if (inside and d > zero) else zero
+                    ib = _float_bits(d)
+                    vbits = ib if ib > vbits else vbits
+                ar[a] = ar_a * rhoa
+                ace[a, 0] = 0.0
+                ace[a, 1] = 0.0
+                viscdt[a] = _bits_float(vbits, zero)
+                continue
+            axp = zero
+            azp = zero
+            axv = zero
+            azv = zero
+            dd = zero
+            nb = zero
             for k in range(kn):
-                b = nl[a, k]
+                b = np.uint32(nl[a, k])
                 dx = xa - D[b, P_X]
                 dz = za - D[b, P_Z]
                 r2 = dx * dx + dz * dz
@@ -207,81 +261,61 @@ def _interact_packed(D, ptype, nl_count, nl, kernel_id, visc_mode, ddt_mode, ddt
                 r = np.sqrt(r2)
                 fac = _fac_c(kernel_id, r, r * invh, cst)
                 fac = fac if inside else zero
+                frx = fac * dx
+                frz = fac * dz
+                rhob = D[b, P_RHO]
+                vs = D[b, P_V]
+                vb = abs(vs)
+                isb = one if vs < zero else zero
+                mb = vb * rhob
                 dvx = vxa - D[b, P_VX]
                 dvz = vza - D[b, P_VZ]
+                ar_a += vb * (dvx * frx + dvz * frz)
+                # one division for both 1/(r^2 + eta^2) and 1/(rho_a + rho_b)
+                r2e = r2 + eta2
+                rsum = rhoa + rhob
+                inv_both = one / (r2e * rsum)
+                inv_r2e = inv_both * rsum
+                inv_rsum = inv_both * r2e
                 dot = dx * dvx + dz * dvz
-                ar_a += D[b, P_M] * dot * fac / D[b, P_RHO]
-                d = dot / (r2 + eta2)
-                d = d if (inside and d > zero) else zero
-                ib = _float_bits(d)
+                drr = dot * inv_r2e
+                dpos = drr if (inside and drr > zero) else zero
+                ib = _float_bits(dpos)
                 vbits = ib if ib > vbits else vbits
-            ar[a] = ar_a * rhoa
-            ace[a, 0] = 0.0
-            ace[a, 1] = 0.0
-            viscdt[a] = _bits_float(vbits, zero)
-            continue
-        axp = zero
-        azp = zero
-        axv = zero
-        azv = zero
-        dd = zero
-        nb = zero
-        for k in range(kn):
-            b = nl[a, k]
-            dx = xa - D[b, P_X]
-            dz = za - D[b, P_Z]
-            r2 = dx * dx + dz * dz
-            inside = r2 < sup2
-            r = np.sqrt(r2)
-            fac = _fac_c(kernel_id, r, r * invh, cst)
-            fac = fac if inside else zero
-            frx = fac * dx
-            frz = fac * dz
-            rhob = D[b, P_RHO]
-            mb = D[b, P_M]
-            isb = D[b, P_ISB]
-            vb = mb / rhob
-            dvx = vxa - D[b, P_VX]
-            dvz = vza - D[b, P_VZ]
-            ar_a += vb * (dvx * frx + dvz * frz)
-            inv_r2e = one / (r2 + eta2)
-            dot = dx * dvx + dz * dvz
-            drr = dot * inv_r2e
-            dpos = drr if (inside and drr > zero) else zero
-            ib = _float_bits(dpos)
-            vbits = ib if ib > vbits else vbits
-            pr = vb * (pa + D[b, P_P])
-            axp += pr * frx
-            azp += pr * frz
+                pr = vb * (pa + D[b, P_P])
+                axp += pr * frx
+                azp += pr * frz
+                if lam:
+                    tmp = mb * (dx * frx + dz * frz) * inv_both
+                    axv += tmp * dvx
+                    azv += tmp * dvz
+                else:
+                    piv = drr * mb * inv_rsum
+                    piv = piv if dot < zero else zero
+                    axv += piv * frx
+                    azv += piv * frz
+                if use_ddt:
+                    nb += isb if inside else zero
+                    psi = rhob - rhoa
+                    if fourtakas:
+                        e = ddtgz * dz
+                        psi -= rho0 * (e * (s1 + e * (s2 + e * (s3 + e * (s4 + e * s5)))))
+                    dd += psi * (one - isb) * (dx * frx + dz * frz) * inv_r2e * vb
+            inv_rhoa = one / rhoa
             if lam:
-                tmp = mb * (dx * frx + dz * frz) * inv_r2e / (rhoa + rhob)
-                axv += tmp * dvx
-                azv += tmp * dvz
+                ace[a, 0] = -axp * inv_rhoa + nu4 * axv
+                ace[a, 1] = -azp * inv_rhoa + nu4 * azv
             else:
-                piv = drr * mb / (rhoa + rhob)
-                piv = piv if dot < zero else zero
-                axv += piv * frx
-                azv += piv * frz
-            if use_ddt:
-                nb += isb if inside else zero
-                psi = rhob - rhoa
-                if fourtakas:
-                    e = ddtgz * dz
-                    psi -= rho0 * (e * (s1 + e * (s2 + e * (s3 + e * (s4 + e * s5)))))
-                dd += psi * (one - isb) * (dx * frx + dz * frz) * inv_r2e * vb
-        inv_rhoa = one / rhoa
-        if lam:
-            ace[a, 0] = -axp * inv_rhoa + nu4 * axv
-            ace[a, 1] = -azp * inv_rhoa + nu4 * azv
-        else:
-            # Pi_ab = -alpha c0 h (v.r/(r^2+eta^2)) / rho_bar: a -= sum m_b Pi_ab grad W
-            ace[a, 0] = -axp * inv_rhoa + avc2 * axv
-            ace[a, 1] = -azp * inv_rhoa + avc2 * azv
-        res = ar_a * rhoa
-        if use_ddt and (ddt_bound == 1 or nb == zero):
-            res -= cst[C_KHC0] * dd
-        ar[a] = res
-        viscdt[a] = _bits_float(vbits, zero)
+                # Pi_ab = -alpha c0 h (v.r/(r^2+eta^2)) / rho_bar: a -= sum m_b Pi_ab grad W
+                ace[a, 0] = -axp * inv_rhoa + avc2 * axv
+                ace[a, 1] = -azp * inv_rhoa + avc2 * azv
+            res = ar_a * rhoa
+            if use_ddt and (ddt_bound == 1 or nb == zero):
+                res -= cst[C_KHC0] * dd
+            ar[a] = res
+            viscdt[a] = _bits_float(vbits, zero)
+
+    return loop
 
 
 def _outputs(n, ar, ace, viscdt):
@@ -295,7 +329,8 @@ def interact(ps, cells, prm: InteractionParams, ar=None, ace=None, viscdt=None, 
     """Fused numba interaction on a cell-sorted particle set over the Verlet neighbour
     list of ``cells`` (radius 2h + skin, rebuilt with every sort; built here if missing).
     Pair arithmetic in ``dtype`` (float64 default; float32 for cfg.float32). ``work`` is
-    an optional (n, 8) array of that dtype for the packed records.
+    an optional (n + 1, 8) array of that dtype for the packed records (the last row is
+    the sentinel that pads the neighbour rows).
 
     Returns (ar = d rho/dt, ace = dv/dt without gravity, viscdt = per-particle
     max v_ab.r_ab/(r^2+eta^2))."""
@@ -303,11 +338,12 @@ def interact(ps, cells, prm: InteractionParams, ar=None, ace=None, viscdt=None, 
     ar, ace, viscdt = _outputs(n, ar, ace, viscdt)
     if cells.nl is None or cells.nl.shape[0] != n:
         cells.build_list(ps.pos, ps.ptype)
-    if work is None or work.shape != (n, 8) or work.dtype != dtype:
-        work = np.empty((n, 8), dtype=dtype)
+    if work is None or work.shape != (n + 1, 8) or work.dtype != dtype:
+        work = np.empty((n + 1, 8), dtype=dtype)
     _pack(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, work)
-    _interact_packed(work, ps.ptype, cells.nl_count, cells.nl, prm.kernel_id, prm.visc_mode, prm.ddt_mode,
-                     prm.ddt_bound, prm.bound_continuity, _constants(prm, dtype), ar, ace, viscdt)
+    loop = _interact_packed(prm.kernel_id, prm.visc_mode, prm.ddt_mode)
+    loop(work, ps.ptype, cells.nl_count, cells.nl, prm.ddt_bound, prm.bound_continuity, _constants(prm, dtype),
+         ar, ace, viscdt)
     return ar, ace, viscdt
 
 

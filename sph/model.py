@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit, prange
 
 from sph import geometry, kernels
 from sph.boundaries import make_boundary
@@ -33,6 +34,22 @@ from sph.interaction import (DDT_BOUND_CANCEL, DDT_BOUND_SKIP, DDT_FOURTAKAS, DD
 from sph.neighbours import CellList
 from sph.particles import BOUNDARY, BUFFER, FLUID, ParticleSet
 from sph.timestep import add_gravity_and_limits, dt_variable
+
+
+@njit(parallel=True, cache=True)
+def fluid_energy_sums(pos, vel, mass, ptype, g):
+    """(sum m |v|^2 / 2, sum m g z) over FLUID particles (NumPy twin in the tests)."""
+    ke = 0.0
+    pe = 0.0
+    dim = pos.shape[1]
+    for i in prange(pos.shape[0]):
+        if ptype[i] == 0:
+            v2 = 0.0
+            for k in range(dim):
+                v2 += vel[i, k] * vel[i, k]
+            ke += 0.5 * mass[i] * v2
+            pe += mass[i] * g * pos[i, dim - 1]
+    return ke, pe
 
 
 class SPHModel:
@@ -176,8 +193,8 @@ class SPHModel:
         self.boundary.prepare(self)
         pressure_nb(ps.rho, self.eos.rho0, self.eos.B, self.eos.gamma, ps.p)
         dtype = np.float32 if self.cfg.float32 else np.float64
-        if self._work is None or self._work.shape != (ps.n, 8) or self._work.dtype != dtype:
-            self._work = np.empty((ps.n, 8), dtype=dtype)
+        if self._work is None or self._work.shape != (ps.n + 1, 8) or self._work.dtype != dtype:
+            self._work = np.empty((ps.n + 1, 8), dtype=dtype)
         interact(ps, self.cells, self.params, self.ar, self.ace, self.viscdt, dtype=dtype, work=self._work)
         # gravity (physics.gravity) fused with the dt limits
         ace_max, vel_max, visc_max = add_gravity_and_limits(self.ace, ps.vel, self.viscdt, ps.ptype, self.g)
@@ -238,10 +255,8 @@ class SPHModel:
     def fluid_energies(self) -> tuple[float, float]:
         """(kinetic, potential) energy of the fluid particles: sum m |v|^2 / 2, sum m g z."""
         ps = self.particles
-        fl = ps.ptype == FLUID
-        m = ps.mass[fl]
-        v2 = np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
-        return float(0.5 * np.sum(m * v2)), float(np.sum(m * self.g * ps.pos[fl, -1]))
+        ke, pe = fluid_energy_sums(ps.pos, ps.vel, ps.mass, ps.ptype, self.g)
+        return float(ke), float(pe)
 
     def diagnostics(self) -> dict:
         ps = self.particles

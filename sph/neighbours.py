@@ -19,6 +19,10 @@ import numpy as np
 from numba import njit, prange
 
 
+# rows of the neighbour list are padded to a multiple of this with a sentinel
+LIST_PAD = 8
+
+
 class CellList:
     def __init__(self, lo, hi, support: float, skin_fraction: float = 0.1):
         self.support = float(support)
@@ -42,13 +46,16 @@ class CellList:
         return np.clip(c, 0, self.nc - 1)
 
     def build(self, pos: np.ndarray) -> np.ndarray:
-        """Return the sorting permutation; call :meth:`finish` with the sorted positions."""
-        c = self.cell_coords(pos)
-        idx = c[:, 1] * self.nc[0] + c[:, 0]
-        order = np.argsort(idx, kind="stable")
-        sidx = idx[order]
-        self.cell_start = np.searchsorted(sidx, np.arange(self.ncells + 1)).astype(np.int64)
-        self.cell = np.ascontiguousarray(c[order])
+        """Return the sorting permutation; call :meth:`finish` with the sorted positions.
+
+        A stable counting sort by cell index (numba, O(N)); NumPy twin:
+        ``np.argsort(cz * ncx + cx, kind="stable")``."""
+        n = pos.shape[0]
+        order = np.empty(n, dtype=np.int64)
+        self.cell = np.empty((n, 2), dtype=np.int64)
+        self.cell_start = np.empty(self.ncells + 1, dtype=np.int64)
+        counting_sort(np.ascontiguousarray(pos), self.lo, self.size, int(self.nc[0]), int(self.nc[1]),
+                      order, self.cell, self.cell_start)
         return order
 
     def finish(self, sorted_pos: np.ndarray, ptype: np.ndarray | None = None) -> None:
@@ -63,9 +70,11 @@ class CellList:
         """Verlet neighbour list of radius 2h + skin from the cells (valid as long as the
         cells are): for FLUID a every other particle, for BOUNDARY a the non-boundary
         ones, for BUFFER a none. One pass into rows of fixed capacity:
-        ``nl[a, :nl_count[a]]`` (int32); the capacity doubles when a row overflows."""
+        ``nl[a, :nl_count[a]]`` (int32), each row padded with the sentinel index ``n`` to a
+        multiple of :data:`LIST_PAD`; the capacity doubles when a row overflows."""
         n = pos.shape[0]
-        args = (pos, ptype, self.cell, self.cell_start, int(self.nc[0]), int(self.nc[1]), self.size ** 2)
+        args = (pos, ptype, self.cell, self.cell_start, int(self.nc[0]), int(self.nc[1]), self.size ** 2,
+                LIST_PAD)
         while True:
             nl = np.empty((n, self.nl_capacity), dtype=np.int32)
             count = np.empty(n, dtype=np.int32)
@@ -79,7 +88,7 @@ class CellList:
     def list_stale(self, ptype: np.ndarray) -> bool:
         """True if particle types changed since the list was built (an inlet turning a
         BUFFER particle into FLUID, say): the list depends on the types."""
-        return self.nl is not None and not np.array_equal(self.nl_ptype, ptype)
+        return self.nl is not None and (self.nl_ptype.shape != ptype.shape or differs(self.nl_ptype, ptype))
 
     def needs_rebuild(self, pos: np.ndarray) -> bool:
         if self.pos_at_sort is None or self.pos_at_sort.shape != pos.shape:
@@ -98,24 +107,67 @@ class CellList:
 
 
 @njit(cache=True)
+def differs(a, b):
+    """True if any a[i] != b[i] (``not np.array_equal(a, b)`` for equal shapes, without
+    the temporaries: this runs every step)."""
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def counting_sort(pos, lo, size, ncx, ncz, order, cell, cell_start):
+    """Stable counting sort of particles by cell ``cz * ncx + cx`` (coordinates clamped
+    into the box): fills ``order`` (new -> old index), ``cell`` (sorted (cx, cz)) and
+    ``cell_start`` (ncells + 1 offsets)."""
+    n = pos.shape[0]
+    idx = np.empty(n, dtype=np.int64)
+    cell_start[:] = 0
+    for i in range(n):
+        cx = int(np.floor((pos[i, 0] - lo[0]) / size))
+        cz = int(np.floor((pos[i, 1] - lo[1]) / size))
+        cx = min(max(cx, 0), ncx - 1)
+        cz = min(max(cz, 0), ncz - 1)
+        idx[i] = cz * ncx + cx
+        cell_start[idx[i] + 1] += 1
+    for c in range(cell_start.shape[0] - 1):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    for i in range(n):
+        c = idx[i]
+        j = fill[c]
+        fill[c] += 1
+        order[j] = i
+        cell[j, 0] = c % ncx
+        cell[j, 1] = c // ncx
+
+
+@njit(parallel=True, cache=True)
 def max_displacement2(pos, ref):
-    """max_i |pos_i - ref_i|^2."""
+    """max_i |pos_i - ref_i|^2 (NaN positions count as a large displacement)."""
     m = 0.0
-    for i in range(pos.shape[0]):
+    for i in prange(pos.shape[0]):
         d = 0.0
         for k in range(pos.shape[1]):
             t = pos[i, k] - ref[i, k]
             d += t * t
-        if d > m:
-            m = d
+        m = max(m, d if d == d else 1e300)
     return m
 
 
 @njit(parallel=True, cache=True)
-def _list_pass(pos, ptype, cell, cell_start, ncx, ncz, rad2, count, nl):
-    """Fill the rows of ``nl``; returns the largest row length needed (> capacity: redo)."""
+def _list_pass(pos, ptype, cell, cell_start, ncx, ncz, rad2, pad, count, nl):
+    """Fill the rows of ``nl``; returns the largest row length needed (> capacity: redo).
+
+    Branch-free: every candidate is written at the row's next slot and the slot advances
+    only for a neighbour (a data-dependent branch mispredicts on about a third of the
+    candidates). Each row is then padded with the sentinel index ``n`` (a record beyond
+    every support, see :func:`sph.interaction.interact`) to a multiple of ``pad``, so that
+    the vectorised interaction loop runs without a scalar remainder."""
     n = pos.shape[0]
     cap = nl.shape[1]
+    last = cap - 1
     worst = 0
     for a in prange(n):
         ta = ptype[a]
@@ -129,14 +181,17 @@ def _list_pass(pos, ptype, cell, cell_start, ncx, ncz, rad2, count, nl):
             r1 = cz + 2 if cz + 2 < ncz else ncz
             c0x = cx - 1 if cx > 0 else 0
             c1x = cx + 1 if cx + 1 < ncx else ncx - 1
+            bnd = ta == 1
             for row in range(r0, r1):
                 for b in range(cell_start[row * ncx + c0x], cell_start[row * ncx + c1x + 1]):
                     dx = xa - pos[b, 0]
                     dz = za - pos[b, 1]
-                    if dx * dx + dz * dz < rad2 and b != a and not (ta == 1 and ptype[b] == 1):
-                        if c < cap:
-                            nl[a, c] = b
-                        c += 1
-        count[a] = min(c, cap)
-        worst = max(worst, c)
+                    keep = (dx * dx + dz * dz < rad2) & (b != a) & ~(bnd & (ptype[b] == 1))
+                    nl[a, c if c < last else last] = b
+                    c += 1 if keep else 0
+        padded = ((c + pad - 1) // pad) * pad
+        for k in range(c, padded if padded < cap else cap):
+            nl[a, k] = n
+        count[a] = padded if padded < cap else cap
+        worst = max(worst, padded)
     return worst

@@ -230,3 +230,39 @@ def test_type_change_refreshes_neighbour_list():
     i = int(np.nonzero(m.particles.idp == ids[0])[0][0])
     assert m.cells.nl_count[i] > 10
     assert abs(m.ace[i, 1]) < 5.0          # pressure balances gravity roughly (not free fall -9.81)
+
+
+def test_sort_and_bookkeeping_kernels_equal_numpy():
+    """Counting sort, row gather, displacement, type comparison and fluid energies (numba)
+    against their NumPy twins."""
+    from sph.model import fluid_energy_sums
+    from sph.neighbours import CellList, differs, max_displacement2
+    from sph.particles import gather_rows
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(-0.1, 1.1, (500, 2))          # some outside the box: clamped to edge cells
+    cells = CellList(np.zeros(2), np.ones(2), 0.07)
+    order = cells.build(pos)
+    c = np.clip(np.floor(pos / cells.size).astype(int), 0, cells.nc - 1)
+    idx = c[:, 1] * cells.nc[0] + c[:, 0]
+    np.testing.assert_array_equal(order, np.argsort(idx, kind="stable"))
+    np.testing.assert_array_equal(cells.cell, c[order])
+    np.testing.assert_array_equal(cells.cell_start, np.searchsorted(idx[order], np.arange(cells.ncells + 1)))
+    for src in (pos, rng.integers(0, 3, 500).astype(np.int8)):
+        dst = np.empty_like(src)
+        gather_rows(src.reshape(500, -1), order, dst.reshape(500, -1))
+        np.testing.assert_array_equal(dst, src[order])
+    ref = pos + rng.normal(0, 0.01, pos.shape)
+    assert max_displacement2(pos, ref) == pytest.approx(((pos - ref) ** 2).sum(1).max(), rel=1e-14)
+    ref[7, 0] = np.nan
+    assert max_displacement2(pos, ref) > 1e100          # a NaN position forces a re-sort
+    t = rng.integers(0, 3, 500).astype(np.int8)
+    t2 = t.copy()
+    assert not differs(t, t2)
+    t2[499] = (t2[499] + 1) % 3
+    assert differs(t, t2)
+    vel = rng.normal(0, 1, pos.shape)
+    mass = rng.uniform(0.5, 1.5, 500)
+    fl = t == FLUID
+    ke, pe = fluid_energy_sums(pos, vel, mass, t, 9.81)
+    assert ke == pytest.approx(0.5 * np.sum(mass[fl] * (vel[fl] ** 2).sum(1)), rel=1e-12)
+    assert pe == pytest.approx(np.sum(mass[fl] * 9.81 * pos[fl, 1]), rel=1e-12)
