@@ -103,26 +103,23 @@ class Guards:
 @njit(parallel=True, cache=True)
 def guard_scan(pos, vel, rho, ptype, lo, hi, rho_min, rho_max, out):
     """out[i] = particle i must be excluded: FLUID or BUFFER outside [lo, hi], or FLUID with
-    rho outside [rho_min, rho_max]. Returns (number non-finite, number excluded)."""
+    rho outside [rho_min, rho_max]. Returns (number non-finite, number excluded).
+
+    Branch-free: a sum is non-finite when any term is (inf - inf is NaN)."""
     n = pos.shape[0]
+    dim = pos.shape[1]
     nbad = 0
     nout = 0
     for i in prange(n):
-        bad = 0
-        for k in range(pos.shape[1]):
-            if not (np.isfinite(pos[i, k]) and np.isfinite(vel[i, k])):
-                bad = 1
-        if not np.isfinite(rho[i]):
-            bad = 1
-        t = ptype[i]
+        s = rho[i]
         o = False
-        if t != 1:
-            for k in range(pos.shape[1]):
-                if pos[i, k] < lo[k] or pos[i, k] > hi[k]:
-                    o = True
-            if t == 0 and (rho[i] < rho_min or rho[i] > rho_max):
-                o = True
+        for k in range(dim):
+            x = pos[i, k]
+            s += x + vel[i, k]
+            o |= (x < lo[k]) | (x > hi[k])
+        t = ptype[i]
+        o = (o & (t != 1)) | ((t == 0) & ((rho[i] < rho_min) | (rho[i] > rho_max)))
         out[i] = o
-        nbad += bad
+        nbad += 0 if np.isfinite(s) else 1
         nout += 1 if o else 0
     return nbad, nout

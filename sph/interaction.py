@@ -136,6 +136,23 @@ def _bits_float(typingctx, i, like):
 # a negative sign on boundary particles (one gather fewer than a separate flag); the last
 # value of the record is padding
 P_X, P_Z, P_VX, P_VZ, P_RHO, P_P, P_V, P_FREE = range(8)
+# the same offsets unsigned, for the flat record array: unsigned indices carry no
+# negative-index wraparound, and 8 b is a shift (a multiply by a run-time row stride
+# sat on every neighbour's critical path)
+U_X, U_Z, U_VX, U_VZ, U_RHO, U_P, U_V = (np.uint64(k) for k in range(7))
+
+
+@njit(inline="always", cache=True)
+def _pair(D, b8, xa, za, kernel_id, cst):
+    """Separation of a and the record at ``b8 = 8 b`` and the kernel factor F (grad W = F r_ab), zero
+    beyond the support (a select, so that the neighbour loops stay branch-free)."""
+    dx = xa - D[b8 + U_X]
+    dz = za - D[b8 + U_Z]
+    r2 = dx * dx + dz * dz
+    inside = r2 < cst[C_SUP2]
+    r = np.sqrt(r2)
+    fac = _fac_c(kernel_id, r, r * cst[C_INVH], cst)
+    return dx, dz, r2, inside, (fac if inside else cst[C_ZERO])
 
 
 @njit(parallel=True, cache=True)
@@ -191,8 +208,6 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
         n = ptype.shape[0]
         zero = cst[C_ZERO]
         one = cst[C_ONE]
-        sup2 = cst[C_SUP2]
-        invh = cst[C_INVH]
         eta2 = cst[C_ETA2]
         avc2 = cst[C_AVC2]
         nu4 = cst[C_NU4]
@@ -211,12 +226,13 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
                 ace[a, 1] = 0.0
                 viscdt[a] = 0.0
                 continue
-            xa = D[a, P_X]
-            za = D[a, P_Z]
-            vxa = D[a, P_VX]
-            vza = D[a, P_VZ]
-            rhoa = D[a, P_RHO]
-            pa = D[a, P_P]
+            a8 = np.uint64(a) << np.uint64(3)
+            xa = D[a8 + U_X]
+            za = D[a8 + U_Z]
+            vxa = D[a8 + U_VX]
+            vza = D[a8 + U_VZ]
+            rhoa = D[a8 + U_RHO]
+            pa = D[a8 + U_P]
             kn = nl_count[a]
             ar_a = zero
             # branch-free running max: non-negative floats order like their bit patterns,
@@ -225,18 +241,12 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
             if ta == 1:
                 # boundary particle (DBC): continuity and the dt term, fluid / buffer neighbours
                 for k in range(kn):
-                    b = np.uint32(nl[a, k])
-                    dx = xa - D[b, P_X]
-                    dz = za - D[b, P_Z]
-                    r2 = dx * dx + dz * dz
-                    inside = r2 < sup2
-                    r = np.sqrt(r2)
-                    fac = _fac_c(kernel_id, r, r * invh, cst)
-                    fac = fac if inside else zero
-                    dvx = vxa - D[b, P_VX]
-                    dvz = vza - D[b, P_VZ]
+                    b8 = np.uint64(nl[a, k]) << np.uint64(3)
+                    dx, dz, r2, inside, fac = _pair(D, b8, xa, za, kernel_id, cst)
+                    dvx = vxa - D[b8 + U_VX]
+                    dvz = vza - D[b8 + U_VZ]
                     dot = dx * dvx + dz * dvz
-                    ar_a += abs(D[b, P_V]) * dot * fac
+                    ar_a += abs(D[b8 + U_V]) * dot * fac
                     d = dot / (r2 + eta2)
                     d = d if (inside and d > zero) else zero
                     ib = _float_bits(d)
@@ -246,30 +256,25 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
                 ace[a, 1] = 0.0
                 viscdt[a] = _bits_float(vbits, zero)
                 continue
-            axp = zero
-            azp = zero
-            axv = zero
-            azv = zero
+            # pressure and viscous terms summed into one acceleration accumulator per
+            # axis (fewer horizontal reductions after the vector loop)
+            ax = zero
+            az = zero
             dd = zero
             nb = zero
+            m_inv_rhoa = -one / rhoa
             for k in range(kn):
-                b = np.uint32(nl[a, k])
-                dx = xa - D[b, P_X]
-                dz = za - D[b, P_Z]
-                r2 = dx * dx + dz * dz
-                inside = r2 < sup2
-                r = np.sqrt(r2)
-                fac = _fac_c(kernel_id, r, r * invh, cst)
-                fac = fac if inside else zero
+                b8 = np.uint64(nl[a, k]) << np.uint64(3)
+                dx, dz, r2, inside, fac = _pair(D, b8, xa, za, kernel_id, cst)
                 frx = fac * dx
                 frz = fac * dz
-                rhob = D[b, P_RHO]
-                vs = D[b, P_V]
+                rhob = D[b8 + U_RHO]
+                vs = D[b8 + U_V]
                 vb = abs(vs)
                 isb = one if vs < zero else zero
                 mb = vb * rhob
-                dvx = vxa - D[b, P_VX]
-                dvz = vza - D[b, P_VZ]
+                dvx = vxa - D[b8 + U_VX]
+                dvz = vza - D[b8 + U_VZ]
                 ar_a += vb * (dvx * frx + dvz * frz)
                 # one division for both 1/(r^2 + eta^2) and 1/(rho_a + rho_b)
                 r2e = r2 + eta2
@@ -282,18 +287,19 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
                 dpos = drr if (inside and drr > zero) else zero
                 ib = _float_bits(dpos)
                 vbits = ib if ib > vbits else vbits
-                pr = vb * (pa + D[b, P_P])
-                axp += pr * frx
-                azp += pr * frz
+                # pressure: -(1/rho_a) sum m_b (p_a + p_b)/rho_b grad W
+                pr = vb * (pa + D[b8 + U_P]) * m_inv_rhoa
                 if lam:
-                    tmp = mb * (dx * frx + dz * frz) * inv_both
-                    axv += tmp * dvx
-                    azv += tmp * dvz
+                    # Lo & Shao: sum 4 nu m_b (r . grad W) v_ab / ((rho_a + rho_b)(r^2 + eta^2))
+                    tmp = nu4 * mb * (dx * frx + dz * frz) * inv_both
+                    ax += pr * frx + tmp * dvx
+                    az += pr * frz + tmp * dvz
                 else:
+                    # Pi_ab = -alpha c0 h (v.r/(r^2+eta^2)) / rho_bar: a -= sum m_b Pi_ab grad W
                     piv = drr * mb * inv_rsum
-                    piv = piv if dot < zero else zero
-                    axv += piv * frx
-                    azv += piv * frz
+                    g = pr + avc2 * (piv if dot < zero else zero)
+                    ax += g * frx
+                    az += g * frz
                 if use_ddt:
                     nb += isb if inside else zero
                     psi = rhob - rhoa
@@ -301,14 +307,8 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
                         e = ddtgz * dz
                         psi -= rho0 * (e * (s1 + e * (s2 + e * (s3 + e * (s4 + e * s5)))))
                     dd += psi * (one - isb) * (dx * frx + dz * frz) * inv_r2e * vb
-            inv_rhoa = one / rhoa
-            if lam:
-                ace[a, 0] = -axp * inv_rhoa + nu4 * axv
-                ace[a, 1] = -azp * inv_rhoa + nu4 * azv
-            else:
-                # Pi_ab = -alpha c0 h (v.r/(r^2+eta^2)) / rho_bar: a -= sum m_b Pi_ab grad W
-                ace[a, 0] = -axp * inv_rhoa + avc2 * axv
-                ace[a, 1] = -azp * inv_rhoa + avc2 * azv
+            ace[a, 0] = ax
+            ace[a, 1] = az
             res = ar_a * rhoa
             if use_ddt and (ddt_bound == 1 or nb == zero):
                 res -= cst[C_KHC0] * dd
@@ -342,7 +342,7 @@ def interact(ps, cells, prm: InteractionParams, ar=None, ace=None, viscdt=None, 
         work = np.empty((n + 1, 8), dtype=dtype)
     _pack(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, work)
     loop = _interact_packed(prm.kernel_id, prm.visc_mode, prm.ddt_mode)
-    loop(work, ps.ptype, cells.nl_count, cells.nl, prm.ddt_bound, prm.bound_continuity, _constants(prm, dtype),
+    loop(work.reshape(-1), ps.ptype, cells.nl_count, cells.nl, prm.ddt_bound, prm.bound_continuity, _constants(prm, dtype),
          ar, ace, viscdt)
     return ar, ace, viscdt
 

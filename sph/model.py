@@ -178,7 +178,9 @@ class SPHModel:
         ps = self.particles
         if not self.cells.needs_rebuild(ps.pos):
             if self.cells.list_stale(ps.ptype):
-                self.cells.build_list(ps.pos, ps.ptype)
+                # the list of the last sort, for the new types (positions of that sort,
+                # which the displacement check refers to)
+                self.cells.build_list(self.cells.pos_at_sort, ps.ptype)
             return False
         order = self.cells.build(ps.pos)
         ps.permute(order)

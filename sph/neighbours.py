@@ -11,7 +11,9 @@ The list stays valid while no particle has moved more than ``skin / 2`` since th
 sort: any pair closer than 2h now was closer than 2h + skin at the sort. With the
 default skin (0.1 * 2h) the sort runs every ~10 steps in the dam break. At each sort a
 Verlet neighbour list of radius 2h + skin is also built (:meth:`CellList.build_list`):
-~30 candidates per particle instead of ~87 in the 3x3 cells.
+~30 neighbours per particle. Within a row, particles are also sorted by strips of width
+(2h + skin) / ``STRIPS`` (``strip_start``), so the list pass scans only the strips within
+2h + skin of a particle in x: ~65 candidates instead of the ~87 of the 3 x 3 cells.
 """
 from __future__ import annotations
 
@@ -21,6 +23,8 @@ from numba import njit, prange
 
 # rows of the neighbour list are padded to a multiple of this with a sentinel
 LIST_PAD = 8
+# strips per cell in x (the sort key within a row; cells stay contiguous)
+STRIPS = 4
 
 
 class CellList:
@@ -33,6 +37,7 @@ class CellList:
         self.nc = np.maximum(np.ceil((hi - self.lo) / self.size).astype(np.int64), 1)
         self.ncells = int(np.prod(self.nc))
         self.cell_start = np.zeros(self.ncells + 1, dtype=np.int64)
+        self.strip_start = np.zeros(self.ncells * STRIPS + 1, dtype=np.int64)
         self.cell = None          # (N, dim) int64 cell coordinates at the last sort
         self.pos_at_sort = None
         self.n_sorts = 0
@@ -48,14 +53,15 @@ class CellList:
     def build(self, pos: np.ndarray) -> np.ndarray:
         """Return the sorting permutation; call :meth:`finish` with the sorted positions.
 
-        A stable counting sort by cell index (numba, O(N)); NumPy twin:
-        ``np.argsort(cz * ncx + cx, kind="stable")``."""
+        A stable counting sort by strip index ``cz * ncx * STRIPS + sx`` (numba, O(N));
+        NumPy twin: ``np.argsort(cz * ncx * STRIPS + sx, kind="stable")``. Each cell's
+        strips are consecutive, so cells stay contiguous (``cell_start``)."""
         n = pos.shape[0]
         order = np.empty(n, dtype=np.int64)
         self.cell = np.empty((n, 2), dtype=np.int64)
-        self.cell_start = np.empty(self.ncells + 1, dtype=np.int64)
-        counting_sort(np.ascontiguousarray(pos), self.lo, self.size, int(self.nc[0]), int(self.nc[1]),
-                      order, self.cell, self.cell_start)
+        counting_sort(np.ascontiguousarray(pos), self.lo, self.size, STRIPS, int(self.nc[0]), int(self.nc[1]),
+                      order, self.cell, self.strip_start)
+        self.cell_start = np.append(self.strip_start[:-1:STRIPS], n)
         return order
 
     def finish(self, sorted_pos: np.ndarray, ptype: np.ndarray | None = None) -> None:
@@ -73,8 +79,8 @@ class CellList:
         ``nl[a, :nl_count[a]]`` (int32), each row padded with the sentinel index ``n`` to a
         multiple of :data:`LIST_PAD`; the capacity doubles when a row overflows."""
         n = pos.shape[0]
-        args = (pos, ptype, self.cell, self.cell_start, int(self.nc[0]), int(self.nc[1]), self.size ** 2,
-                LIST_PAD)
+        args = (pos, ptype, self.cell, self.strip_start, self.lo[0], self.size, STRIPS, int(self.nc[0]),
+                int(self.nc[1]), LIST_PAD)
         while True:
             nl = np.empty((n, self.nl_capacity), dtype=np.int32)
             count = np.empty(n, dtype=np.int32)
@@ -117,30 +123,32 @@ def differs(a, b):
 
 
 @njit(cache=True)
-def counting_sort(pos, lo, size, ncx, ncz, order, cell, cell_start):
-    """Stable counting sort of particles by cell ``cz * ncx + cx`` (coordinates clamped
-    into the box): fills ``order`` (new -> old index), ``cell`` (sorted (cx, cz)) and
-    ``cell_start`` (ncells + 1 offsets)."""
+def counting_sort(pos, lo, size, strips, ncx, ncz, order, cell, strip_start):
+    """Stable counting sort of particles by strip ``cz * ncx * strips + sx``, strips of
+    width size / strips in x (coordinates clamped into the box): fills ``order`` (new ->
+    old index), ``cell`` (sorted (cx, cz)) and ``strip_start`` (nstrips + 1 offsets)."""
     n = pos.shape[0]
+    nsx = ncx * strips
+    w = size / strips
     idx = np.empty(n, dtype=np.int64)
-    cell_start[:] = 0
+    strip_start[:] = 0
     for i in range(n):
-        cx = int(np.floor((pos[i, 0] - lo[0]) / size))
+        sx = int(np.floor((pos[i, 0] - lo[0]) / w))
         cz = int(np.floor((pos[i, 1] - lo[1]) / size))
-        cx = min(max(cx, 0), ncx - 1)
+        sx = min(max(sx, 0), nsx - 1)
         cz = min(max(cz, 0), ncz - 1)
-        idx[i] = cz * ncx + cx
-        cell_start[idx[i] + 1] += 1
-    for c in range(cell_start.shape[0] - 1):
-        cell_start[c + 1] += cell_start[c]
-    fill = cell_start[:-1].copy()
+        idx[i] = cz * nsx + sx
+        strip_start[idx[i] + 1] += 1
+    for c in range(strip_start.shape[0] - 1):
+        strip_start[c + 1] += strip_start[c]
+    fill = strip_start[:-1].copy()
     for i in range(n):
         c = idx[i]
         j = fill[c]
         fill[c] += 1
         order[j] = i
-        cell[j, 0] = c % ncx
-        cell[j, 1] = c // ncx
+        cell[j, 0] = (c % nsx) // strips
+        cell[j, 1] = c // nsx
 
 
 @njit(parallel=True, cache=True)
@@ -157,7 +165,7 @@ def max_displacement2(pos, ref):
 
 
 @njit(parallel=True, cache=True)
-def _list_pass(pos, ptype, cell, cell_start, ncx, ncz, rad2, pad, count, nl):
+def _list_pass(pos, ptype, cell, strip_start, lox, size, strips, ncx, ncz, pad, count, nl):
     """Fill the rows of ``nl``; returns the largest row length needed (> capacity: redo).
 
     Branch-free: every candidate is written at the row's next slot and the slot advances
@@ -168,6 +176,9 @@ def _list_pass(pos, ptype, cell, cell_start, ncx, ncz, rad2, pad, count, nl):
     n = pos.shape[0]
     cap = nl.shape[1]
     last = cap - 1
+    nsx = ncx * strips
+    w = size / strips
+    rad2 = size * size
     worst = 0
     for a in prange(n):
         ta = ptype[a]
@@ -175,15 +186,15 @@ def _list_pass(pos, ptype, cell, cell_start, ncx, ncz, rad2, pad, count, nl):
         if ta != 2:
             xa = pos[a, 0]
             za = pos[a, 1]
-            cx = cell[a, 0]
             cz = cell[a, 1]
             r0 = cz - 1 if cz > 0 else 0
             r1 = cz + 2 if cz + 2 < ncz else ncz
-            c0x = cx - 1 if cx > 0 else 0
-            c1x = cx + 1 if cx + 1 < ncx else ncx - 1
+            # strips within 2h + skin of x_a (clamped like the sort)
+            s0 = min(max(int(np.floor((xa - size - lox) / w)), 0), nsx - 1)
+            s1 = min(max(int(np.floor((xa + size - lox) / w)), 0), nsx - 1)
             bnd = ta == 1
             for row in range(r0, r1):
-                for b in range(cell_start[row * ncx + c0x], cell_start[row * ncx + c1x + 1]):
+                for b in range(strip_start[row * nsx + s0], strip_start[row * nsx + s1 + 1]):
                     dx = xa - pos[b, 0]
                     dz = za - pos[b, 1]
                     keep = (dx * dx + dz * dz < rad2) & (b != a) & ~(bnd & (ptype[b] == 1))

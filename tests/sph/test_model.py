@@ -236,17 +236,20 @@ def test_sort_and_bookkeeping_kernels_equal_numpy():
     """Counting sort, row gather, displacement, type comparison and fluid energies (numba)
     against their NumPy twins."""
     from sph.model import fluid_energy_sums
-    from sph.neighbours import CellList, differs, max_displacement2
+    from sph.neighbours import STRIPS, CellList, differs, max_displacement2
     from sph.particles import gather_rows
     rng = np.random.default_rng(5)
     pos = rng.uniform(-0.1, 1.1, (500, 2))          # some outside the box: clamped to edge cells
     cells = CellList(np.zeros(2), np.ones(2), 0.07)
     order = cells.build(pos)
     c = np.clip(np.floor(pos / cells.size).astype(int), 0, cells.nc - 1)
-    idx = c[:, 1] * cells.nc[0] + c[:, 0]
-    np.testing.assert_array_equal(order, np.argsort(idx, kind="stable"))
+    sx = np.clip(np.floor(pos[:, 0] / (cells.size / STRIPS)).astype(int), 0, cells.nc[0] * STRIPS - 1)
+    strip = c[:, 1] * cells.nc[0] * STRIPS + sx
+    np.testing.assert_array_equal(order, np.argsort(strip, kind="stable"))
     np.testing.assert_array_equal(cells.cell, c[order])
+    idx = c[:, 1] * cells.nc[0] + c[:, 0]
     np.testing.assert_array_equal(cells.cell_start, np.searchsorted(idx[order], np.arange(cells.ncells + 1)))
+    assert np.all(np.diff(idx[order]) >= 0)           # cells stay contiguous
     for src in (pos, rng.integers(0, 3, 500).astype(np.int8)):
         dst = np.empty_like(src)
         gather_rows(src.reshape(500, -1), order, dst.reshape(500, -1))
