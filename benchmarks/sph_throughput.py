@@ -32,6 +32,12 @@ from coupler.scene import load_scene, scene_from_dict  # noqa: E402
 from sph.model import SPHModel  # noqa: E402
 from sph.particles import FLUID  # noqa: E402
 
+# DualSPHysics 5.4, CPU build, 2 OpenMP threads on this kind of 2-core machine, the same
+# dam break for 1.0 s (issue 3): 334 s, 35,359 Verlet steps; the target is 5x
+DSPH_WALL_S = 334.0
+DSPH_STEPS = 35359
+TARGET_SPEEDUP = 5.0
+
 
 def model_bytes(m: SPHModel) -> int:
     ps = m.particles
@@ -62,9 +68,13 @@ def run_case(name, model, threads, duration=None, steps=None, float32=False):
                fluid_particle_steps_per_s=nf * nsteps / wall, cpu_s=cpu,
                particle_steps_per_cpu_s=n * nsteps / cpu, bytes_per_particle=model_bytes(model) / n,
                sorts=model.cells.n_sorts, float32=float32)
+    ratio = ""
+    if name.startswith("dam_break") and duration == 1.0:
+        row["speedup_vs_dualsphysics"] = DSPH_WALL_S / wall
+        ratio = f" {row['speedup_vs_dualsphysics']:>6.2f}x"
     print(f"{name:<22} {threads:>3} {n:>8} {nsteps:>7} {wall:>9.2f} {row['particle_steps_per_s'] / 1e6:>9.2f} "
           f"{row['fluid_particle_steps_per_s'] / 1e6:>9.2f} {row['particle_steps_per_cpu_s'] / 1e6:>9.2f} "
-          f"{row['bytes_per_particle']:>7.0f}", flush=True)
+          f"{row['bytes_per_particle']:>7.0f}{ratio}", flush=True)
     return row
 
 
@@ -86,7 +96,7 @@ def main(argv=None):
     if args.quick:
         args.duration, args.steps = 0.05, 20
     max_threads = numba.config.NUMBA_NUM_THREADS
-    print(f"{'case':<22} {'thr':>3} {'N':>8} {'steps':>7} {'wall [s]':>9} {'Mp-st/s':>9} {'Mfl-st/s':>9} {'Mp-st/cpu-s':>9} {'B/part':>7}")
+    print(f"{'case':<22} {'thr':>3} {'N':>8} {'steps':>7} {'wall [s]':>9} {'Mp-st/s':>9} {'Mfl-st/s':>9} {'Mp-st/cpu-s':>9} {'B/part':>7} {'vs DSPH':>7}")
     rows = []
     variants = [False, True] if args.float32 else [False]
     for f32 in variants:
@@ -103,7 +113,8 @@ def main(argv=None):
     out = dict(rows=rows, peak_rss_bytes=peak, numba_threads_max=max_threads, numba=numba.__version__,
                numpy=np.__version__, python=platform.python_version(), machine=platform.machine(),
                processor=platform.processor(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-               target_particle_steps_per_s_2_threads=11e6)
+               target_particle_steps_per_s_2_threads=11e6, dualsphysics_wall_s=DSPH_WALL_S,
+               dualsphysics_steps=DSPH_STEPS, target_speedup=TARGET_SPEEDUP)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=2))
     print(f"peak RSS {peak / 2**20:.0f} MiB; written {args.out}")

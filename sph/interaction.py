@@ -16,11 +16,18 @@ accumulates, in one pass,
 No atomics: each particle writes only its own outputs (gather, not scatter). Gravity
 is added afterwards (physics.gravity; fused with the dt limits in timestep).
 
-One implementation, ``_interact_packed``, in float64 (default) or float32, checked
-against :func:`interact_reference` (brute-force pairs, NumPy). The particle state is
-first packed into one 8-value record per particle (one cache line in float64) so that
-each neighbour is one gather; the inner loop is branch-free and vectorises (1.5x the
-scalar loop over separate arrays on the dam break, 2.3 -> 1.5 ms per interaction).
+One implementation, ``_interact_packed``, in float64 (default) or float32, compiled
+per (kernel, viscosity, diffusion) model and checked against :func:`interact_reference`
+(brute-force pairs, NumPy). The particle state is first packed into one flat array of
+8-value records (one cache line in float64); the inner loop is branch-free and
+vectorises with gathers. On the dam break (23,018 particles, 2 threads) one interaction
+costs 0.86 ms in float32 (1.1 ms in float64). What mattered, measured on that state:
+the per-particle part of the loop (set-up, the horizontal sums after the vector loop,
+the latency of the first neighbours) cost more than the neighbours themselves (8 of the
+28 neighbours: 1.3 ms of 2.3 ms single-threaded), so the gains came from shortening it:
+one model per compiled loop (-20 %), unsigned flat record offsets (-11 %: no run-time
+stride multiply, no negative-index select), one acceleration accumulator per axis
+(-13 %). Removing a gather (p from rho) or a division changed nothing measurable.
 """
 from __future__ import annotations
 
