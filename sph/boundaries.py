@@ -49,8 +49,7 @@ class MDBC(DBC):
     def prepare(self, model) -> None:
         ps = model.particles
         cells = model.cells
-        rho_new = ghost_density(ps.pos, ps.rho, ps.mass, ps.ptype, ps.extra["ghost"], cells.cell_start,
-                                cells.lo, cells.size, int(cells.nc[0]), int(cells.nc[1]),
+        rho_new = ghost_density(ps.pos, ps.rho, ps.mass, ps.ptype, ps.extra["ghost"], *cells.search_args(),
                                 model.h, model.kernel_id, model.eos.rho0)
         b = ps.ptype == BOUNDARY
         ps.rho[b] = np.maximum(rho_new[b], model.eos.rho0)
@@ -58,89 +57,94 @@ class MDBC(DBC):
 
 @njit(inline="always", cache=True)
 def _solve3(a, rhs):
-    det = (a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
-           - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
-           + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]))
+    """Cramer's rule for the 3 x 3 system ``a x = rhs`` (``a`` a row-major 9-tuple):
+    (det, x0, x1, x2); x = 0 where |det| < 1e-300."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    r0, r1, r2 = rhs
+    det = (a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20))
     if abs(det) < 1e-300:
         return det, 0.0, 0.0, 0.0
-    x0 = (rhs[0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
-          - a[0, 1] * (rhs[1] * a[2, 2] - a[1, 2] * rhs[2])
-          + a[0, 2] * (rhs[1] * a[2, 1] - a[1, 1] * rhs[2])) / det
-    x1 = (a[0, 0] * (rhs[1] * a[2, 2] - a[1, 2] * rhs[2])
-          - rhs[0] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
-          + a[0, 2] * (a[1, 0] * rhs[2] - rhs[1] * a[2, 0])) / det
-    x2 = (a[0, 0] * (a[1, 1] * rhs[2] - rhs[1] * a[2, 1])
-          - a[0, 1] * (a[1, 0] * rhs[2] - rhs[1] * a[2, 0])
-          + rhs[0] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])) / det
+    x0 = (r0 * (a11 * a22 - a12 * a21) - a01 * (r1 * a22 - a12 * r2) + a02 * (r1 * a21 - a11 * r2)) / det
+    x1 = (a00 * (r1 * a22 - a12 * r2) - r0 * (a10 * a22 - a12 * a20) + a02 * (a10 * r2 - r1 * a20)) / det
+    x2 = (a00 * (a11 * r2 - r1 * a21) - a01 * (a10 * r2 - r1 * a20) + r0 * (a10 * a21 - a11 * a20)) / det
     return det, x0, x1, x2
 
 
 @njit(cache=True)
-def corrected_sums(gx, gz, pos, rho, mass, ptype, fluid_only, cell_start, lo, size, ncx, ncz, h, kernel_id):
-    """Moment matrix A and right-hand side of the first-order (Liu & Liu) corrected
-    interpolation of density at the point (gx, gz) from its neighbours: boundary
-    particles are skipped, and with ``fluid_only`` buffer particles too. Shared by the
-    mDBC ghost nodes and the inlets' mirrored density."""
+def corrected_sums(gx, gz, pos, rho, mass, ptype, fluid_only, strip_start, lo, size, strips, ncx, ncz, slack, h,
+                   kernel_id):
+    """Moment matrix A (a row-major 9-tuple) and right-hand side (a 3-tuple) of the
+    first-order (Liu & Liu) corrected interpolation of density at the point (gx, gz) from
+    its neighbours: boundary particles are skipped, and with ``fluid_only`` buffer
+    particles too. Shared by the mDBC ghost nodes and the inlets' mirrored density.
+
+    The cell grid is given as by :meth:`sph.neighbours.CellList.search_args`: only the
+    rows and x-strips within 2h + ``slack`` of the point are scanned (``slack`` = how far
+    a particle may have moved since the sort), about half the 3 x 3 cells."""
     support2 = 4.0 * h * h
-    cx = int(np.floor((gx - lo[0]) / size))
-    cz = int(np.floor((gz - lo[1]) / size))
-    cx = min(max(cx, 0), ncx - 1)
-    cz = min(max(cz, 0), ncz - 1)
-    A = np.zeros((3, 3))
-    rhs = np.zeros(3)
-    r0 = cz - 1 if cz > 0 else 0
-    r1 = cz + 2 if cz + 2 < ncz else ncz
-    c0x = cx - 1 if cx > 0 else 0
-    c1x = cx + 1 if cx + 1 < ncx else ncx - 1
-    for row in range(r0, r1):
-        j0 = cell_start[row * ncx + c0x]
-        j1 = cell_start[row * ncx + c1x + 1]
+    reach = 2.0 * h + slack
+    nsx = ncx * strips
+    w = size / strips
+    s0 = min(max(int(np.floor((gx - reach - lo[0]) / w)), 0), nsx - 1)
+    s1 = min(max(int(np.floor((gx + reach - lo[0]) / w)), 0), nsx - 1)
+    r0 = min(max(int(np.floor((gz - reach - lo[1]) / size)), 0), ncz - 1)
+    r1 = min(max(int(np.floor((gz + reach - lo[1]) / size)), 0), ncz - 1)
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    b0, b1, b2 = 0.0, 0.0, 0.0
+    for row in range(r0, r1 + 1):
+        j0 = strip_start[row * nsx + s0]
+        j1 = strip_start[row * nsx + s1 + 1]
         for b in range(j0, j1):
-            if ptype[b] == 1 or (fluid_only and ptype[b] != 0):
+            t = ptype[b]
+            if t == 1 or (fluid_only and t != 0):
                 continue
             dx = gx - pos[b, 0]
             dz = gz - pos[b, 1]
             r2 = dx * dx + dz * dz
             if r2 < support2:
                 r = np.sqrt(r2)
-                w = kernels.w_nb(kernel_id, r, h)
-                fac = kernels.f_nb(kernel_id, r, h) if r2 >= 1e-18 else 0.0
+                v = mass[b] / rho[b]
+                vw = v * kernels.w_nb(kernel_id, r, h)
+                fac = v * kernels.f_nb(kernel_id, r, h) if r2 >= 1e-18 else 0.0
                 wx = fac * dx
                 wz = fac * dz
-                v = mass[b] / rho[b]
-                xbg = -dx
-                zbg = -dz
-                A[0, 0] += v * w
-                A[0, 1] += v * xbg * w
-                A[0, 2] += v * zbg * w
-                A[1, 0] += v * wx
-                A[1, 1] += v * xbg * wx
-                A[1, 2] += v * zbg * wx
-                A[2, 0] += v * wz
-                A[2, 1] += v * xbg * wz
-                A[2, 2] += v * zbg * wz
-                rhs[0] += v * rho[b] * w
-                rhs[1] += v * rho[b] * wx
-                rhs[2] += v * rho[b] * wz
-    return A, rhs
+                rb = rho[b]
+                a00 += vw
+                a01 -= vw * dx
+                a02 -= vw * dz
+                a10 += wx
+                a11 -= wx * dx
+                a12 -= wx * dz
+                a20 += wz
+                a21 -= wz * dx
+                a22 -= wz * dz
+                b0 += vw * rb
+                b1 += wx * rb
+                b2 += wz * rb
+    return (a00, a01, a02, a10, a11, a12, a20, a21, a22), (b0, b1, b2)
 
 
 @njit(parallel=True, cache=True)
-def ghost_density(pos, rho, mass, ptype, ghost, cell_start, lo, size, ncx, ncz, h, kernel_id, rho0):
-    n = pos.shape[0]
+def ghost_density(pos, rho, mass, ptype, ghost, strip_start, lo, size, strips, ncx, ncz, slack, h, kernel_id,
+                  rho0):
+    """Density of every BOUNDARY particle from its ghost node (corrected interpolation,
+    Shepard where the moment matrix is singular, rho0 with no fluid around); other
+    particles keep theirs. The loop runs over the boundary particles' indices: they lie
+    in a few rows of cells (the bed), so a loop over all particles gave one thread
+    nearly all the work."""
     out = rho.copy()
-    for a in prange(n):
-        if ptype[a] != 1:
-            continue
+    targets = np.flatnonzero(ptype == 1)
+    for i in prange(targets.shape[0]):
+        a = targets[i]
         gx = ghost[a, 0]
         gz = ghost[a, 1]
-        A, rhs = corrected_sums(gx, gz, pos, rho, mass, ptype, False, cell_start, lo, size, ncx, ncz, h,
-                                kernel_id)
+        A, rhs = corrected_sums(gx, gz, pos, rho, mass, ptype, False, strip_start, lo, size, strips, ncx, ncz,
+                                slack, h, kernel_id)
         det, rg, drx, drz = _solve3(A, rhs)
         if det >= 1e-3:
             out[a] = rg + (pos[a, 0] - gx) * drx + (pos[a, 1] - gz) * drz
-        elif A[0, 0] > 0.0:
-            out[a] = rhs[0] / A[0, 0]
+        elif A[0] > 0.0:
+            out[a] = rhs[0] / A[0]
         else:
             out[a] = rho0
     return out

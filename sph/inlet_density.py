@@ -31,8 +31,8 @@ from sph.particles import FLUID
 
 
 @njit(parallel=True, cache=True)
-def mirrored_density(targets, ghosts, pos, rho, mass, ptype, cell_start, lo, size, ncx, ncz, h, kernel_id,
-                     rho_default, determ_limit):
+def mirrored_density(targets, ghosts, pos, rho, mass, ptype, strip_start, lo, size, strips, ncx, ncz, slack, h,
+                     kernel_id, rho_default, determ_limit):
     """Density of particles ``targets`` (indices) from ghosts ``ghosts`` (n_t, 2).
 
     Returns (rho (n_t,), mode (n_t,) int8: 0 corrected, 1 Shepard, 2 default).
@@ -44,13 +44,13 @@ def mirrored_density(targets, ghosts, pos, rho, mass, ptype, cell_start, lo, siz
         a = targets[i]
         gx = ghosts[i, 0]
         gz = ghosts[i, 1]
-        A, rhs = corrected_sums(gx, gz, pos, rho, mass, ptype, True, cell_start, lo, size, ncx, ncz, h,
-                                kernel_id)
+        A, rhs = corrected_sums(gx, gz, pos, rho, mass, ptype, True, strip_start, lo, size, strips, ncx, ncz,
+                                slack, h, kernel_id)
         det, rg, drx, drz = _solve3(A, rhs)
         if det >= determ_limit:
             out[i] = rg + (pos[a, 0] - gx) * drx + (pos[a, 1] - gz) * drz
-        elif A[0, 0] > 0.0:
-            out[i] = rhs[0] / A[0, 0]
+        elif A[0] > 0.0:
+            out[i] = rhs[0] / A[0]
             mode[i] = 1
         else:
             out[i] = rho_default
@@ -108,6 +108,5 @@ def model_mirrored_density(model, targets, x_interface: float):
     if targets.size == 0:
         return np.zeros(0), np.zeros(0, dtype=np.int8)
     ghosts = mirror_ghosts(ps.pos, targets, x_interface)
-    return mirrored_density(targets, ghosts, ps.pos, ps.rho, ps.mass, ps.ptype, c.cell_start, c.lo, c.size,
-                            int(c.nc[0]), int(c.nc[1]), model.h, model.kernel_id, model.eos.rho0,
-                            DETERM_LIMIT)
+    return mirrored_density(targets, ghosts, ps.pos, ps.rho, ps.mass, ps.ptype, *c.search_args(), model.h,
+                            model.kernel_id, model.eos.rho0, DETERM_LIMIT)

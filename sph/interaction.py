@@ -163,10 +163,10 @@ def _pair(D, b8, xa, za, kernel_id, cst):
 
 
 @njit(parallel=True, cache=True)
-def _pack(pos, vel, rho, p, mass, ptype, out):
+def _pack(pos, vel, rho, p, mass, ptype, out, bound_continuity, ar, ace, viscdt):
     """Fill ``out[i] = (x, z, vx, vz, rho, p, +-m / rho, 0)`` (volume negative on boundary
-    particles) in the dtype of ``out``;
-    the extra last row is the sentinel of the padded neighbour rows: massless, at rest,
+    particles) in the dtype of ``out``, and zero the outputs of the particles the
+    interaction skips (BUFFER; BOUNDARY without ``bound_continuity``); the extra last row is the sentinel of the padded neighbour rows: massless, at rest,
     far beyond every support (x = 1e4 m), so each of its terms is exactly zero."""
     n = pos.shape[0]
     out[n, P_X] = 1.0e4
@@ -186,6 +186,11 @@ def _pack(pos, vel, rho, p, mass, ptype, out):
         out[i, P_P] = p[i]
         vol = mass[i] / rho[i]
         out[i, P_V] = -vol if ptype[i] == 1 else vol
+        if ptype[i] == 2 or (ptype[i] == 1 and not bound_continuity):
+            ar[i] = 0.0
+            ace[i, 0] = 0.0
+            ace[i, 1] = 0.0
+            viscdt[i] = 0.0
         out[i, P_FREE] = 0.0
 
 
@@ -203,7 +208,7 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
     fourtakas = ddt_mode == DDT_FOURTAKAS
 
     @njit(parallel=True, cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz", "arcp"})
-    def loop(D, ptype, nl_count, nl, ddt_bound, bound_continuity, cst, ar, ace, viscdt):
+    def loop(D, ptype, rows, nl_count, nl, ddt_bound, cst, ar, ace, viscdt):
         """The fused gather loop over the Verlet list on packed records ``D`` (float64 or
         float32: all pair arithmetic in D's dtype, constants from ``cst`` in the same dtype).
 
@@ -212,7 +217,6 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
         sums may be reassociated (fastmath reassoc/contract, no nnan/ninf: guards rely on
         NaN propagating). The boundary rows of the list hold no boundary neighbours.
         """
-        n = ptype.shape[0]
         zero = cst[C_ZERO]
         one = cst[C_ONE]
         eta2 = cst[C_ETA2]
@@ -225,14 +229,12 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
         s3 = cst[C_S3]
         s4 = cst[C_S4]
         s5 = cst[C_S5]
-        for a in prange(n):
+        # over the particles with work only (``rows``, see CellList.build_list): the
+        # boundary particles sit together in the bed's rows of cells, and a loop over all
+        # particles handed them to one thread
+        for i in prange(rows.shape[0]):
+            a = rows[i]
             ta = ptype[a]
-            if ta == 2 or (ta == 1 and not bound_continuity):
-                ar[a] = 0.0
-                ace[a, 0] = 0.0
-                ace[a, 1] = 0.0
-                viscdt[a] = 0.0
-                continue
             a8 = np.uint64(a) << np.uint64(3)
             xa = D[a8 + U_X]
             za = D[a8 + U_Z]
@@ -347,9 +349,10 @@ def interact(ps, cells, prm: InteractionParams, ar=None, ace=None, viscdt=None, 
         cells.build_list(ps.pos, ps.ptype)
     if work is None or work.shape != (n + 1, 8) or work.dtype != dtype:
         work = np.empty((n + 1, 8), dtype=dtype)
-    _pack(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, work)
+    _pack(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, work, prm.bound_continuity, ar, ace, viscdt)
     loop = _interact_packed(prm.kernel_id, prm.visc_mode, prm.ddt_mode)
-    loop(work.reshape(-1), ps.ptype, cells.nl_count, cells.nl, prm.ddt_bound, prm.bound_continuity, _constants(prm, dtype),
+    rows = cells.rows_fluid_boundary if prm.bound_continuity else cells.rows_fluid
+    loop(work.reshape(-1), ps.ptype, rows, cells.nl_count, cells.nl, prm.ddt_bound, _constants(prm, dtype),
          ar, ace, viscdt)
     return ar, ace, viscdt
 

@@ -90,6 +90,14 @@ class CellList:
             self.nl_capacity = int(2 ** np.ceil(np.log2(worst)))
         self.nl, self.nl_count = nl, count
         self.nl_ptype = ptype.copy()
+        # the rows the interaction visits (with and without boundary continuity)
+        self.rows_fluid = np.flatnonzero(ptype == 0)
+        self.rows_fluid_boundary = np.flatnonzero(ptype != 2)
+
+    def search_args(self) -> tuple:
+        """(strip_start, lo, size, STRIPS, ncx, ncz, skin / 2): the grid as the point
+        searches (:func:`sph.boundaries.corrected_sums`) take it."""
+        return (self.strip_start, self.lo, self.size, STRIPS, int(self.nc[0]), int(self.nc[1]), 0.5 * self.skin)
 
     def list_stale(self, ptype: np.ndarray) -> bool:
         """True if particle types changed since the list was built (an inlet turning a

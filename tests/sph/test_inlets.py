@@ -89,8 +89,8 @@ def test_mirrored_density_numba_equals_numpy(kernel_name):
     tg = np.concatenate([tg, tg[:2], tg[:2]])
     ghosts = np.concatenate([ghosts, [[0.1, 1.3], [0.2, 1.35]], [[0.02, 1.0 + 1.3 * m.h], [0.3, 1.0 + 1.4 * m.h]]])
     kid = kernels.KERNEL_IDS[kernel_name]
-    got, mode = mirrored_density(tg, ghosts, ps.pos, ps.rho, ps.mass, ps.ptype, c.cell_start, c.lo, c.size,
-                                 int(c.nc[0]), int(c.nc[1]), m.h, kid, 1000.0, 1e-3)
+    got, mode = mirrored_density(tg, ghosts, ps.pos, ps.rho, ps.mass, ps.ptype, *c.search_args(), m.h, kid, 1000.0,
+                                 1e-3)
     ref, mode_r = mirrored_density_reference(tg, ghosts, ps.pos, ps.rho, ps.mass, ps.ptype, m.h, kernel_name, 1000.0)
     np.testing.assert_array_equal(mode, mode_r)
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)

@@ -64,8 +64,8 @@ def test_fused_interaction_equals_reference(kernel, visc, ddt, dbound, bcont, dt
 
 def test_ghost_density_equals_reference():
     ps, cells, eos = random_set(seed=3)
-    out = ghost_density(ps.pos, ps.rho, ps.mass, ps.ptype, ps.extra["ghost"], cells.cell_start, cells.lo,
-                        cells.size, int(cells.nc[0]), int(cells.nc[1]), H, 0, 1000.0)
+    # particles moved since the sort (random_set): the search window's slack must cover it
+    out = ghost_density(ps.pos, ps.rho, ps.mass, ps.ptype, ps.extra["ghost"], *cells.search_args(), H, 0, 1000.0)
     ref = ghost_density_reference(ps.pos, ps.rho, ps.mass, ps.ptype, ps.extra["ghost"], H, "wendland", 1000.0)
     np.testing.assert_allclose(out, ref, rtol=1e-12, atol=0)
     assert not np.allclose(out[ps.ptype == BOUNDARY], ps.rho[ps.ptype == BOUNDARY])
