@@ -10,11 +10,12 @@ import math
 
 # grid-point-steps per second of the far field (RK4 step, 4 Laplace solves), 2 cores
 FARFIELD_POINT_STEPS_PER_S = 1.3e5  # configs/farfield_streamfunction.toml, 2026-12-14
-# particle-interactions per second of the SPH solver, 2 threads (a Verlet step is one
-# interaction, a symplectic step two): 11.6e6 on configs/stokes2_intermediate.toml with
-# Inlet UW at dp 0.02 (146.8 symplectic steps/s, 39,469 particles, inlet and damping
-# included), 8.75e6 on the dam break (Verlet; frequent re-sorts), 2026-12-14
-SPH_PARTICLE_INTERACTIONS_PER_S = 1.0e7
+# particle-interactions per second of the SPH solver at coefh 1, float64, 2 threads (a
+# Verlet step is one interaction, a symplectic step two; neighbour_factor scales to other
+# coefh): 11.75e6 on the dam break (Verlet, DBC; benchmarks/sph_throughput.py), 10.5e6 on
+# configs/coupled_stokes2.toml (4.69e6 at coefh 1.5 x 2.25; symplectic, mDBC, Inlet UW,
+# in-process far field, 1 s), 2026-12-14 after the interaction and mDBC speed-ups
+SPH_PARTICLE_INTERACTIONS_PER_S = 1.1e7
 INTERACTIONS_PER_STEP = {"verlet": 1, "symplectic": 2}
 FARFIELD_BYTES_PER_POINT = 2500.0   # sparse operator, LU factors, RK stages
 SPH_BYTES_PER_PARTICLE = 400.0

@@ -1,7 +1,8 @@
-"""Small-amplitude sloshing in a closed tank: first-mode period against linear theory,
-omega^2 = g k tanh(k d), k = pi / L (L = 1 m, depth d = 0.5 m, a = 0.01 m, 4 periods, period
-from a damped-sine fit of the difference of two surface gauges at 0.1 L and 0.9 L; the
-x position of the fluid's centre of mass gives the same period to 0.1-0.3 %).
+"""Small-amplitude sloshing in a closed tank (sph.sloshing): first-mode period against
+linear theory, omega^2 = g k tanh(k d), k = pi / L (L = 1 m, depth d = 0.5 m, a = 0.01 m,
+4 periods, period from a damped-sine fit of the difference of two surface gauges at 0.1 L
+and 0.9 L; the x position of the fluid's centre of mass gives the same period to
+0.1-0.3 %). The amplitude decay per period against h/dp and alpha: benchmarks/sloshing.py.
 
 Diagnosis (2026-12-14, periods T_sph / T_theory - 1, Wendland unless noted):
 
@@ -33,48 +34,9 @@ The requirement (1 % of linear theory) is met with mDBC and coefh = 2.0
 (DualSPHysics' own advice for waves is coefh 1.2-1.5 or more). The default set-up
 (DBC, coefh 1) does not meet it and is kept as a strict xfail with its measured error.
 """
-import math
-
-import numpy as np
 import pytest
-from scipy.optimize import curve_fit
 
-from coupler.scene import scene_from_dict
-from sph.model import SPHModel
-from sph.particles import FLUID
-
-
-def sloshing_run(dp=0.02, L=1.0, depth=0.5, a=0.01, periods=4.0, boundary="dbc", coefh=1.0, kernel="wendland"):
-    g = 9.81
-    k = math.pi / L
-    omega = math.sqrt(g * k * math.tanh(k * depth))
-    T = 2 * math.pi / omega
-    xg = 0.1 * L
-    sc = scene_from_dict({"run": {"duration": periods * T, "output_interval": T},
-                          "sph": {"dp": dp, "tank_length": L, "tank_height": 2 * depth, "water_depth": depth,
-                                  "integrator": "symplectic", "boundary": boundary, "coefh": coefh,
-                                  "kernel": kernel, "gauges": [xg, L - xg]}})
-    m = SPHModel.from_scene(sc)
-    ps = m.particles
-    fl = ps.ptype == FLUID
-    x, z = ps.pos[fl, 0], ps.pos[fl, 1]
-    # linear standing wave eta = a cos(kx) sin(omega t): velocity at t = 0 (flat surface)
-    s = a * omega / math.sinh(k * depth)
-    m.set_velocity(fl, np.column_stack([-s * np.sin(k * x) * np.cosh(k * z), s * np.cos(k * x) * np.sinh(k * z)]))
-    ts, etas = [], []
-    dt_s = T / 40
-    while m.time < periods * T - 1e-9:
-        m.run_until(min(m.time + dt_s, periods * T))
-        e = m.gauges_eta()
-        ts.append(m.time)
-        etas.append(e[0] - e[1])          # antisymmetric mode: difference doubles the signal
-    ts, etas = np.array(ts), np.array(etas)
-
-    def model(t, A, w, ph, lam, c):
-        return A * np.exp(-lam * t) * np.sin(w * t + ph) + c
-
-    p, _ = curve_fit(model, ts, etas, p0=[2 * a * math.cos(k * xg), omega, 0.0, 0.0, 0.0])
-    return dict(T_theory=T, T_sph=2 * math.pi / p[1], amp=p[0], decay=p[3], model=m)
+from sph.sloshing import sloshing_run
 
 
 def _check(r, label):
