@@ -69,8 +69,10 @@ def developed_start(scene: dict, wave, sph_gauges: bool) -> tuple[float, float]:
     return (ramp + 0.5) * wave.period, offset
 
 
-def run_summary(d: Path) -> dict:
-    """Errors of one run folder against its target (what the table shows)."""
+def run_summary(d: Path, keep_history: bool = False) -> dict:
+    """Errors of one run folder against its target (what the table shows). With
+    ``keep_history`` each gauge row also holds its per-period history under ``_history``
+    (arrays, for :func:`_plot_history`; left out of summary.json)."""
     from coupler.analysis import gauge_errors
 
     out = {"run": d.name}
@@ -96,6 +98,8 @@ def run_summary(d: Path) -> dict:
                     hist = period_history(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
                                           wave.omega, wave.period, t_arr)
                     if hist["t_mid"].size >= 3:
+                        if keep_history:
+                            row["_history"] = hist
                         row["periods"] = int(hist["t_mid"].size)
                         row["trend_per_10_periods"] = hist["trend_per_10_periods"]
                         row["mean_level_change"] = float(hist["mean_level"][-1] - hist["mean_level"][0])
@@ -242,31 +246,17 @@ def _plot_mass(dirs, out: Path, lines: list) -> None:
     lines.append(f"wrote {out / 'mass.png'}")
 
 
-def _plot_history(dirs, out: Path, lines: list) -> None:
+def _plot_history(dirs, rows: list[dict], out: Path, lines: list) -> None:
+    """history.png from the per-period histories that run_summary(keep_history=True)
+    left in ``rows`` (one per run folder of ``dirs``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = []   # (run name, gauge x, history)
+    panels = [(r["run"], g["x"], g["_history"]) for r in rows for g in r.get("gauges", []) if "_history" in g]
     buffers = []
     for d in dirs:
-        f = d / "sph_gauges.nc" if (d / "sph_gauges.nc").exists() else d / "gauges.nc"
-        if not f.exists():
-            continue
-        with _open(f) as ds:
-            scene = _scene_of(ds)
-            wave = _wave_from_scene(scene)
-            if wave is None or "eta_target" not in ds:
-                continue
-            t = ds["time"].values
-            start, offset = developed_start(scene, wave, sph_gauges=f.name == "sph_gauges.nc")
-            for g in range(ds.sizes["gauge"]):
-                x = float(ds["x"].values[g])
-                h = period_history(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g], wave.omega,
-                                   wave.period, start + (x + offset) / group_velocity(wave))
-                if h["t_mid"].size >= 3:
-                    panels.append((d.name, x, h))
         if (d / "sph_diagnostics.nc").exists():
             with _open(d / "sph_diagnostics.nc") as ds:
                 if "n_buffer" in ds and ds.sizes["time"] and ds["n_buffer"].values[0] > 0:
@@ -312,13 +302,16 @@ def format_table(rows: list[dict]) -> list[str]:
 def make_report(dirs: list[Path], out: Path) -> list[str]:
     out.mkdir(parents=True, exist_ok=True)
     lines: list[str] = []
-    rows = [run_summary(d) for d in dirs]
+    rows = [run_summary(d, keep_history=True) for d in dirs]
     _plot_gauges(dirs, out, lines)
     _plot_drift(dirs, out, lines)
     for d in dirs:
         _plot_displacement(d, out, lines)
     _plot_mass(dirs, out, lines)
-    _plot_history(dirs, out, lines)
+    _plot_history(dirs, rows, out, lines)
+    for r in rows:
+        for g in r.get("gauges", []):
+            g.pop("_history", None)
     (out / "summary.json").write_text(json.dumps(rows, indent=2, default=float))
     lines.append(f"wrote {out / 'summary.json'}")
     return format_table(rows) + lines

@@ -17,8 +17,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from sph.particles import BUFFER, FLUID
-
 
 class GuardError(RuntimeError):
     def __init__(self, step: int, time: float, cause: str):
@@ -62,20 +60,10 @@ class Guards:
             self._check_energy(model)
         return n_out
 
-    @staticmethod
-    def _fastest(model):
-        ps = model.particles
-        fl = np.flatnonzero(ps.ptype == FLUID)
-        if fl.size == 0:
-            return 0.0, None
-        v2 = np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
-        i = fl[int(np.argmax(v2))]
-        return float(np.sqrt(v2.max())), ps.pos[i]
-
     def _check_mach(self, model) -> None:
         if not np.isfinite(self.max_speed) or model.last_speed <= self.max_speed:
             return
-        v, where = self._fastest(model)
+        v, where = model.fastest_fluid()
         if v <= self.max_speed:
             return
         c0 = model.eos.c0
@@ -92,7 +80,7 @@ class Guards:
             return
         growth = (e - self.energy0) / self.energy_scale if self.energy_scale > 0 else 0.0
         if growth > self.max_energy_growth:
-            v, where = self._fastest(model)
+            v, where = model.fastest_fluid()
             raise GuardError(model.iteration, model.time,
                              f"mechanical energy grew by {growth:.3g} x M g h_swl (allowed "
                              f"{self.max_energy_growth:g}) in a closed tank: the run is unstable "

@@ -203,10 +203,18 @@ class SPHModel:
         self.last_speed = float(vel_max)
         return dt_variable(self.h, self.eos.c0, self.cfg.cfl, ace_max, vel_max, visc_max)
 
-    def max_speed(self) -> float:
+    def fastest_fluid(self) -> tuple[float, np.ndarray | None]:
+        """(|v|, position) of the fastest FLUID particle ((0, None) without fluid)."""
         ps = self.particles
-        fl = ps.ptype == FLUID
-        return math.sqrt(float(np.max(np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl]), initial=0.0)))
+        fl = np.flatnonzero(ps.ptype == FLUID)
+        if fl.size == 0:
+            return 0.0, None
+        v2 = np.einsum("ij,ij->i", ps.vel[fl], ps.vel[fl])
+        i = int(np.argmax(v2))
+        return math.sqrt(float(v2[i])), ps.pos[fl[i]]
+
+    def max_speed(self) -> float:
+        return self.fastest_fluid()[0]
 
     def step(self, dt_max: float | None = None) -> float:
         """Advance one step; dt = min(CFL dt, dt_max). Raises GuardError."""

@@ -1,6 +1,7 @@
 """Coupled runs end to end: in-process, file and MPI sources; fallback; faults under MPI."""
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -197,4 +198,6 @@ def test_report_writes_figures_and_table(inprocess_run, tmp_path, capsys):
     assert "amp err" in out and "summary.json" in out
     for name in ("gauges.png", "mass.png", "summary.json", f"displacement_{inprocess_run.name}.png"):
         assert (figs / name).exists(), name
+    summary = json.loads((figs / "summary.json").read_text())
+    assert all("_history" not in g for r in summary for g in r.get("gauges", []))   # arrays stay out
     assert main(["report", str(tmp_path / "missing")]) == 2
