@@ -16,6 +16,9 @@ FARFIELD_POINT_STEPS_PER_S = 1.3e5  # configs/farfield_streamfunction.toml, 2026
 # configs/coupled_stokes2.toml (4.69e6 at coefh 1.5 x 2.25; symplectic, mDBC, Inlet UW,
 # in-process far field, 1 s), 2026-12-14 after the interaction and mDBC speed-ups
 SPH_PARTICLE_INTERACTIONS_PER_S = 1.1e7
+# float32 pair arithmetic (sph.float32): 69.6 / 52.6 s = 1.32x on the dam break, 1.10x on
+# coupled_stokes2 (where mDBC, the inlet and the far field take a larger share)
+SPH_FLOAT32_SPEEDUP = 1.2
 INTERACTIONS_PER_STEP = {"verlet": 1, "symplectic": 2}
 FARFIELD_BYTES_PER_POINT = 2500.0   # sparse operator, LU factors, RK stages
 SPH_BYTES_PER_PARTICLE = 400.0
@@ -70,5 +73,5 @@ def sph_cost(scene) -> dict:
     steps = math.ceil(scene.run.duration / dt)
     return dict(particles=counts, h=sph.h, c0=c0, dt=dt, steps=steps,
                 wall_s=counts["total"] * steps * INTERACTIONS_PER_STEP[sph.integrator] * neighbour_factor(sph)
-                / SPH_PARTICLE_INTERACTIONS_PER_S,
+                / (SPH_PARTICLE_INTERACTIONS_PER_S * (SPH_FLOAT32_SPEEDUP if sph.float32 else 1.0)),
                 memory_mb=counts["total"] * SPH_BYTES_PER_PARTICLE / 1e6)
