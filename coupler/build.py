@@ -72,10 +72,11 @@ def artificial_viscosity_loss(scene) -> tuple[float, float]:
     from coupler.coupled import target_wave
     from coupler.drift import group_velocity
     from sph.eos import TaitEOS
+    from sph.physics import equivalent_viscosity
 
     sph = scene.sph
     c0 = TaitEOS.from_swl(sph.rho0, sph.coefsound, sph.gravity, sph.water_depth).c0
-    nu = sph.alpha * sph.h * c0 / 8.0
+    nu = equivalent_viscosity(sph.alpha, sph.h, c0)
     wave = target_wave(scene)
     return 2.0 * nu * wave.k ** 2 / group_velocity(wave), nu
 

@@ -166,8 +166,9 @@ def _pair(D, b8, xa, za, kernel_id, cst):
 def _pack(pos, vel, rho, p, mass, ptype, out, bound_continuity, ar, ace, viscdt):
     """Fill ``out[i] = (x, z, vx, vz, rho, p, +-m / rho, 0)`` (volume negative on boundary
     particles) in the dtype of ``out``, and zero the outputs of the particles the
-    interaction skips (BUFFER; BOUNDARY without ``bound_continuity``); the extra last row is the sentinel of the padded neighbour rows: massless, at rest,
-    far beyond every support (x = 1e4 m), so each of its terms is exactly zero."""
+    interaction skips (BUFFER; BOUNDARY without ``bound_continuity``). The extra last row
+    is the sentinel of the padded neighbour rows: massless, at rest, far beyond every
+    support (x = 1e4 m), so each of its terms is exactly zero."""
     n = pos.shape[0]
     out[n, P_X] = 1.0e4
     out[n, P_Z] = 0.0
@@ -327,6 +328,14 @@ def _interact_packed(kernel_id: int, visc_mode: int, ddt_mode: int):
     return loop
 
 
+def packed_buffer(work, n: int, dtype) -> np.ndarray:
+    """``work`` if it is the (n + 1, 8) record array of ``dtype`` that :func:`interact`
+    packs into (n particles and the sentinel), else a new one."""
+    if work is None or work.shape != (n + 1, 8) or work.dtype != dtype:
+        work = np.empty((n + 1, 8), dtype=dtype)
+    return work
+
+
 def _outputs(n, ar, ace, viscdt):
     ar = np.empty(n) if ar is None or ar.shape[0] != n else ar
     ace = np.empty((n, 2)) if ace is None or ace.shape[0] != n else ace
@@ -347,8 +356,7 @@ def interact(ps, cells, prm: InteractionParams, ar=None, ace=None, viscdt=None, 
     ar, ace, viscdt = _outputs(n, ar, ace, viscdt)
     if cells.nl is None or cells.nl.shape[0] != n:
         cells.build_list(ps.pos, ps.ptype)
-    if work is None or work.shape != (n + 1, 8) or work.dtype != dtype:
-        work = np.empty((n + 1, 8), dtype=dtype)
+    work = packed_buffer(work, n, dtype)
     _pack(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, work, prm.bound_continuity, ar, ace, viscdt)
     loop = _interact_packed(prm.kernel_id, prm.visc_mode, prm.ddt_mode)
     rows = cells.rows_fluid_boundary if prm.bound_continuity else cells.rows_fluid

@@ -30,7 +30,7 @@ from sph.gauges import ParticleTracker, SurfaceGauges, VelocityProbes, point_sum
 from sph.guards import Guards
 from sph.integrators import make_integrator
 from sph.interaction import (DDT_BOUND_CANCEL, DDT_BOUND_SKIP, DDT_FOURTAKAS, DDT_MOLTENI, DDT_NONE,
-                             VISC_ARTIFICIAL, VISC_LAMINAR, InteractionParams, interact)
+                             VISC_ARTIFICIAL, VISC_LAMINAR, InteractionParams, interact, packed_buffer)
 from sph.neighbours import CellList
 from sph.particles import BOUNDARY, BUFFER, FLUID, ParticleSet
 from sph.timestep import add_gravity_and_limits, dt_variable
@@ -195,8 +195,7 @@ class SPHModel:
         self.boundary.prepare(self)
         pressure_nb(ps.rho, self.eos.rho0, self.eos.B, self.eos.gamma, ps.p)
         dtype = np.float32 if self.cfg.float32 else np.float64
-        if self._work is None or self._work.shape != (ps.n + 1, 8) or self._work.dtype != dtype:
-            self._work = np.empty((ps.n + 1, 8), dtype=dtype)
+        self._work = packed_buffer(self._work, ps.n, dtype)
         interact(ps, self.cells, self.params, self.ar, self.ace, self.viscdt, dtype=dtype, work=self._work)
         # gravity (physics.gravity) fused with the dt limits
         ace_max, vel_max, visc_max = add_gravity_and_limits(self.ace, ps.vel, self.viscdt, ps.ptype, self.g)

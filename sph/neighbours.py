@@ -46,10 +46,6 @@ class CellList:
         self.nl_ptype = None
         self.nl_capacity = 64
 
-    def cell_coords(self, pos: np.ndarray) -> np.ndarray:
-        c = np.floor((pos - self.lo) / self.size).astype(np.int64)
-        return np.clip(c, 0, self.nc - 1)
-
     def build(self, pos: np.ndarray) -> np.ndarray:
         """Return the sorting permutation; call :meth:`finish` with the sorted positions.
 

@@ -21,18 +21,7 @@ from scipy.optimize import curve_fit
 from coupler.scene import scene_from_dict
 from sph.model import SPHModel
 from sph.particles import FLUID
-
-
-def sloshing_scene(dp=0.02, L=1.0, depth=0.5, periods=4.0, boundary="dbc", coefh=1.0, kernel="wendland",
-                   viscosity="artificial", alpha=0.01, g=9.81):
-    k = math.pi / L
-    T = 2 * math.pi / math.sqrt(g * k * math.tanh(k * depth))
-    xg = 0.1 * L
-    return scene_from_dict({"run": {"duration": periods * T, "output_interval": T},
-                            "sph": {"dp": dp, "tank_length": L, "tank_height": 2 * depth, "water_depth": depth,
-                                    "integrator": "symplectic", "boundary": boundary, "coefh": coefh,
-                                    "kernel": kernel, "viscosity": viscosity, "alpha": alpha,
-                                    "gauges": [xg, L - xg]}})
+from sph.physics import equivalent_viscosity
 
 
 def sloshing_run(dp=0.02, L=1.0, depth=0.5, a=0.01, periods=4.0, boundary="dbc", coefh=1.0, kernel="wendland",
@@ -45,7 +34,11 @@ def sloshing_run(dp=0.02, L=1.0, depth=0.5, a=0.01, periods=4.0, boundary="dbc",
     omega = math.sqrt(g * k * math.tanh(k * depth))
     T = 2 * math.pi / omega
     xg = 0.1 * L
-    sc = sloshing_scene(dp, L, depth, periods, boundary, coefh, kernel, viscosity, alpha, g)
+    sc = scene_from_dict({"run": {"duration": periods * T, "output_interval": T},
+                          "sph": {"dp": dp, "tank_length": L, "tank_height": 2 * depth, "water_depth": depth,
+                                  "integrator": "symplectic", "boundary": boundary, "coefh": coefh,
+                                  "kernel": kernel, "viscosity": viscosity, "alpha": alpha,
+                                  "gauges": [xg, L - xg]}})
     m = SPHModel.from_scene(sc)
     ps = m.particles
     fl = ps.ptype == FLUID
@@ -67,6 +60,6 @@ def sloshing_run(dp=0.02, L=1.0, depth=0.5, a=0.01, periods=4.0, boundary="dbc",
 
     p, _ = curve_fit(model, ts, etas, p0=[2 * a * math.cos(k * xg), omega, 0.0, 0.0, 0.0])
     cfg = sc.sph
-    nu = cfg.nu if cfg.viscosity == "laminar" else cfg.alpha * cfg.h * m.eos.c0 / 8.0
+    nu = cfg.nu if cfg.viscosity == "laminar" else equivalent_viscosity(cfg.alpha, cfg.h, m.eos.c0)
     return dict(T_theory=T, T_sph=2 * math.pi / p[1], amp=p[0], decay=p[3], decay_viscous=2 * nu * k * k,
                 nu=nu, model=m)

@@ -9,7 +9,9 @@ from sph.physics.continuity import continuity_pairs
 from sph.physics.diffusion import diffusion_pairs, hydrostatic_density_difference
 from sph.physics.gravity import add_gravity
 from sph.physics.momentum import pressure_pairs
-from sph.physics.viscosity import artificial_viscosity_pairs, laminar_viscosity_pairs, visc_dt_pairs
+from sph.physics.viscosity import (artificial_viscosity_pairs, equivalent_viscosity, laminar_viscosity_pairs,
+                                   visc_dt_pairs)
 
 __all__ = ["continuity_pairs", "diffusion_pairs", "hydrostatic_density_difference", "add_gravity",
-           "pressure_pairs", "artificial_viscosity_pairs", "laminar_viscosity_pairs", "visc_dt_pairs"]
+           "pressure_pairs", "artificial_viscosity_pairs", "equivalent_viscosity", "laminar_viscosity_pairs",
+           "visc_dt_pairs"]
