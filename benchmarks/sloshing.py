@@ -21,6 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from coupler.schema import SceneError  # noqa: E402
 from sph.sloshing import sloshing_run  # noqa: E402
 
 VISCOSITIES = (("laminar", 0.0), ("artificial", 0.01), ("artificial", 0.02))
@@ -41,8 +42,11 @@ def main(argv=None):
         for coefh in args.coefh:
             for visc, alpha in VISCOSITIES:
                 t0 = time.perf_counter()
-                r = sloshing_run(dp=dp, periods=args.periods, boundary=args.boundary, coefh=coefh, viscosity=visc,
-                                 alpha=alpha if visc == "artificial" else 0.01)
+                try:
+                    r = sloshing_run(dp=dp, periods=args.periods, boundary=args.boundary, coefh=coefh,
+                                     viscosity=visc, alpha=alpha if visc == "artificial" else 0.01)
+                except SceneError as e:     # --dp / --coefh / --periods out of range
+                    ap.exit(2, f"sloshing.py: {e}\n")
                 wall = time.perf_counter() - t0
                 T = r["T_theory"]
                 row = dict(dp=dp, coefh=coefh, h_over_dp=coefh * math.sqrt(2), viscosity=visc,
