@@ -52,3 +52,20 @@ def gauge_errors(t, eta, eta_target, omega: float, period: float, t_start: float
     _, a_mod, p_mod = harmonic_fit(t[m], np.asarray(eta)[m], omega, 3)
     _, a_tar, p_tar = harmonic_fit(t[m], np.asarray(eta_target)[m], omega, 3)
     return float(a_mod[0] / a_tar[0] - 1.0), phase_difference_deg(p_mod[0], p_tar[0])
+
+
+def separate_incident_reflected(x, Z, k: float):
+    """Incident and reflected complex amplitudes from first-harmonic amplitudes at gauges.
+
+    ``Z[j] = A_j exp(i p_j)`` with eta_j ~ A_j cos(omega t - p_j) (``harmonic_fit``); the
+    model Z_j = I exp(i k x_j) + R exp(-i k x_j) is fitted by least squares over all gauges
+    (Mansard & Funke 1980). Two gauges a multiple of half a wavelength apart cannot
+    separate the waves: the fit raises ValueError when the system is that ill-conditioned.
+    Returns (I, R); |R / I| is the reflection coefficient."""
+    x = np.asarray(x, float)
+    M = np.stack([np.exp(1j * k * x), np.exp(-1j * k * x)], axis=1)
+    if x.size < 2 or np.linalg.cond(M) > 1e3:
+        raise ValueError(f"separate_incident_reflected: gauges at {x.tolist()} m cannot separate "
+                         f"the waves for k = {k:.4g} 1/m (spacing a multiple of L/2?)")
+    (I, R), *_ = np.linalg.lstsq(M, np.asarray(Z, complex), rcond=None)
+    return complex(I), complex(R)

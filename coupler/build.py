@@ -58,7 +58,52 @@ def advice(scene) -> list[str]:
                          f"{100 * at_far:.1f} % at x = {far:g} m (measured at dp 0.04, coefh 1.5, mDBC: 1.2 %/m "
                          "against 1.0 %/m predicted); sph.viscosity = 'laminar' removed it there (-0.2/-1.6/-2.2 % "
                          "instead of -1.9/-5.8/-9.6 % at 0.5/1.0/1.5 L)")
+    lines += damping_advice(scene)
     return lines
+
+
+def damping_reflection_of(scene):
+    """Linear-theory reflection (``sph.damping_reflection.ReflectionResult``) of the scene's
+    damping zone for its wave, or None when the scene has no zone, no inlet or no wave."""
+    sph = scene.sph
+    if sph is None or sph.inlet == "none" or sph.damping_length <= 0 or scene.wave is None:
+        return None
+    from coupler.coupled import target_wave
+    from sph.damping import DampingZone
+    from sph.damping_reflection import zone_reflection
+
+    zone = DampingZone(0.0, sph.damping_length, sph.damping_strength, sph.damping_shape)
+    return zone_reflection(zone, target_wave(scene).period, sph.water_depth, sph.gravity)
+
+
+def damping_advice(scene, limit: float = 0.02) -> list[str]:
+    """A warning when the damping zone reflects more than ``limit`` of the wave, with the
+    strength that reflects least at this length and a length that meets the limit."""
+    r = damping_reflection_of(scene)
+    if r is None or r.coefficient <= limit:
+        return []
+    from coupler.coupled import target_wave
+    from sph.damping_reflection import best_strength
+
+    sph = scene.sph
+    T = target_wave(scene).period
+    L = 2 * math.pi / r.k
+    s_best, r_best = best_strength(T, sph.water_depth, sph.damping_length, sph.damping_shape, sph.gravity)
+    line = (f"sph.damping_length = {sph.damping_length:g} m with sph.damping_strength = {sph.damping_strength:g} "
+            f"({sph.damping_shape}): the zone reflects {100 * r.coefficient:.1f} % of the wave (linear theory, "
+            f"sph.damping_reflection; measured in SPH on stokes2_intermediate at dp 0.04: 4.9 % against 5.6 % "
+            f"predicted for 4 m and 10 1/s). The inlet sends the reflected wave back, so gauge errors change "
+            f"after the first round trip. At this length, sph.damping_strength = {s_best:.2g} gives "
+            f"{100 * r_best:.1f} %")
+    if r_best > limit:
+        for n in range(1, 9):
+            length = sph.damping_length + 0.25 * n * L
+            s, rr = best_strength(T, sph.water_depth, length, sph.damping_shape, sph.gravity)
+            if rr <= limit:
+                line += (f"; sph.damping_length = {length:.2f} m (and sph.tank_length + {length - sph.damping_length:.2f} m) "
+                         f"with sph.damping_strength = {s:.2g} gives {100 * rr:.1f} %")
+                break
+    return [line]
 
 
 def artificial_viscosity_loss(scene) -> tuple[float, float]:

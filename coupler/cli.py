@@ -79,7 +79,11 @@ def cmd_check(args) -> int:
     if scene.farfield is not None:
         report["farfield"] = farfield_cost(scene) | {"layout": scene.farfield_layout()}
     if scene.sph is not None:
+        from coupler.build import damping_reflection_of
+
         report["sph"] = sph_cost(scene)
+        refl = damping_reflection_of(scene)
+        report["sph"]["damping_reflection"] = None if refl is None else refl.coefficient
     if args.tolerance:
         from coupler.tolerance import suggest
 
@@ -110,6 +114,9 @@ def cmd_check(args) -> int:
               f"h = {s['h']:.4g} m, c0 = {s['c0']:.3g} m/s")
         print(f"  dt ~{s['dt']:.3g} s, ~{s['steps']} steps, expected wall time ~{s['wall_s']:.0f} s, "
               f"memory ~{s['memory_mb']:.0f} MB")
+        if s["damping_reflection"] is not None:
+            print(f"  damping zone reflects ~{100 * s['damping_reflection']:.1f} % of the wave amplitude "
+                  "(linear theory)")
     for line in report["advice"]:
         print(f"advice: {line}")
     for line in report.get("suggestions", []):

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from coupler.analysis import gauge_errors, harmonic_fit, phase_difference_deg
 
@@ -44,3 +45,20 @@ def test_group_velocity_limits_and_developed_window():
     assert (t0, off) == (1.5 * 2.0, 0.0)
     coupled = {**scene, "farfield": {"ramp_periods": 3.0}, "coupling": {"inlet_x": 10.0}}
     assert developed_start(coupled, w, sph_gauges=True) == (3.5 * 2.0, 10.0)
+
+
+def test_incident_and_reflected_waves_separated_from_gauges():
+    """Synthetic partial standing wave: a_I = 0.04 m, a_R = 0.1 a_I at a known phase."""
+    from coupler.analysis import harmonic_fit, separate_incident_reflected
+    k, omega = 1.2, np.pi
+    t = np.arange(0.0, 8.0, 0.05)
+    xs = np.array([6.0, 6.7, 7.4, 8.1, 8.8])
+    Z = []
+    for x in xs:
+        eta = 0.04 * np.cos(omega * t - k * x - 0.3) + 0.004 * np.cos(omega * t + k * x + 1.1)
+        _, A, p = harmonic_fit(t, eta, omega, 2)
+        Z.append(A[0] * np.exp(1j * p[0]))
+    I, R = separate_incident_reflected(xs, Z, k)
+    assert abs(I) == pytest.approx(0.04, rel=1e-9) and abs(R / I) == pytest.approx(0.1, rel=1e-9)
+    with pytest.raises(ValueError, match="cannot separate"):
+        separate_incident_reflected([1.0, 1.0 + np.pi / k], Z[:2], k)

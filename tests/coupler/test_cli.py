@@ -57,6 +57,22 @@ def test_check_advises_against_measured_inaccurate_wave_settings(capsys):
     assert "nu = alpha h c0 / 8 = 0.0066 m2/s" in line and "7.7 % at x = 7.845 m" in line
 
 
+def test_check_reports_damping_zone_reflection_and_advises_on_strong_ones(capsys):
+    """The scene's zone (6 m, 6 1/s) reflects under 1 %; the former 4 m, 10 1/s zone 5-6 %
+    (SPH measured 4.9 %, benchmarks/damping_reflection.py), and check says what reflects less."""
+    root = Path(__file__).resolve().parents[2]
+    scene = str(root / "configs" / "stokes2_intermediate.toml")
+    assert main(["check", scene, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["sph"]["damping_reflection"] < 0.01 and report["advice"] == []
+    assert main(["check", scene, "--json", "--set", "sph.damping_length=4.0", "--set", "sph.damping_strength=10",
+                 "--set", "sph.tank_length=14.46"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert 0.04 < report["sph"]["damping_reflection"] < 0.07
+    (line,) = report["advice"]
+    assert "sph.damping_strength = 10" in line and "sph.damping_length = " in line and "gives" in line
+
+
 def test_artificial_viscosity_loss_against_lamb():
     """Viscous decay of a linear wave, independently: the energy dissipation of a
     progressive wave in deep water is 2 mu k^2 (u^2 + w^2) integrated over depth
