@@ -161,7 +161,7 @@ def _run_mpi(scene, out, progress, args) -> int:
 
 def _run_scene(scene, out, progress, restart: str | None = None) -> int:
     """Run a single-process scene; print what is built, then the summary line."""
-    from coupler.build import build_simulation, plan
+    from coupler.build import advice, build_simulation, plan
     from coupler.restart import attach_checkpoints, common_checkpoint_time, output_files, restore
 
     if scene.run.threads:
@@ -170,6 +170,8 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
         numba.set_num_threads(min(scene.run.threads, numba.config.NUMBA_NUM_THREADS))
     for line in plan(scene):
         print(f"wavecouple: {line}", file=sys.stderr)
+    for line in advice(scene):
+        print(f"wavecouple: advice: {line}", file=sys.stderr)
     if restart is not None:
         out = Path(restart)
         key = common_checkpoint_time(out, ("inprocess",))
