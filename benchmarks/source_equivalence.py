@@ -29,21 +29,23 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import ROOT, print_table, run_cli, write_json, write_scene  # noqa: E402
+from _common import ROOT, dump_toml, print_table, run_cli, write_json, write_scene  # noqa: E402
 
 REFERENCE = ROOT / "configs" / "stokes2_intermediate.toml"
 COUPLED = ROOT / "configs" / "coupled_stokes2.toml"
 
 
-def scenes(dp: float, duration: float, inlet: str) -> dict[str, dict]:
+def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current") -> dict[str, dict]:
     ref = tomllib.loads(REFERENCE.read_text())
     ref["run"].update(duration=duration, progress=False)
     ref["sph"].update(dp=dp, inlet=inlet)
     coupled = tomllib.loads(COUPLED.read_text())
-    ff = {k: v for k, v in ref.items()}
+    ff = {k: dict(v) for k, v in ref.items()}
     for sec in ("farfield", "coupling", "gauges"):
         ff[sec] = coupled[sec]
     ff["coupling"] = {**coupled["coupling"], "transport": "inprocess"}
+    if frame != "zero_current":
+        ref["sph"]["analytic_frame"] = frame
     return {"analytic": ref, "farfield": ff}
 
 
@@ -63,24 +65,28 @@ def compare(dirs: dict[str, Path]) -> list[dict]:
     # the later of the two developed starts: the far field's wave also crosses its tank
     t0a, _ = developed_start(_scene_of(an), wave, sph_gauges=True)
     t0f, off = developed_start(scene, wave, sph_gauges=True)
-    t = an["time"].values
-    n = min(t.size, ff["time"].values.size)
+    # outputs land on the first SPH step at or after each output time (a few 1e-4 s late
+    # at most), so both series are interpolated onto the nominal output times
+    t = ff["time"].values
+    n = min(t.size, an["time"].values.size)
     t = t[:n]
-    assert np.allclose(t, ff["time"].values[:n], atol=1e-9), "the two runs must share output times"
+    interval = float(np.median(np.diff(t)))
+    t = np.round(t / interval) * interval
     rows = []
     for g in range(an.sizes["gauge"]):
         x = float(an["x"].values[g])
         start = max(t0a + x / group_velocity(wave), t0f + (x + off) / group_velocity(wave))
         m = window_whole_periods(t, start, t[-1], wave.period)
-        ea, ef = an["eta"].values[:n, g], ff["eta"].values[:n, g]
+        ea = np.interp(t, an["time"].values, an["eta"].values[:, g])
+        ef = np.interp(t, ff["time"].values, ff["eta"].values[:, g])
         row = {"x": x, "window_s": float(t[m][-1] - t[m][0]) if m.sum() else 0.0}
         if m.sum() >= 8:
             # The two runs place the SPH inlet at different phases of the wave (the analytic
             # source has its phase origin at the inlet, the far field at its x = inlet_x, and
             # the far field carries the zero-mass-flux wave): their own targets differ by a
             # phase delta. The analytic run is delayed by delta / omega before comparing.
-            _, _, pta = harmonic_fit(t[m], an["eta_target"].values[:n, g][m], wave.omega, 3)
-            _, _, ptf = harmonic_fit(t[m], ff["eta_target"].values[:n, g][m], wave.omega, 3)
+            _, _, pta = harmonic_fit(t[m], np.interp(t, an["time"].values, an["eta_target"].values[:, g])[m], wave.omega, 3)
+            _, _, ptf = harmonic_fit(t[m], np.interp(t, ff["time"].values, ff["eta_target"].values[:, g])[m], wave.omega, 3)
             delta = np.radians(phase_difference_deg(ptf[0], pta[0]))
             ea_shift = np.interp(t - delta / wave.omega, t, ea)
             _, aa, pa = harmonic_fit(t[m], ea_shift[m], wave.omega, 3)
@@ -97,6 +103,9 @@ def main(argv=None) -> int:
     ap.add_argument("--dp", type=float, default=0.04)
     ap.add_argument("--duration", type=float, default=16.0)
     ap.add_argument("--inlet", default="uw")
+    ap.add_argument("--analytic-frame", default="zero_current", choices=("zero_current", "zero_mass_flux"),
+                    help="frame of the analytic source: raschii's (the paper's) or the closed flume's, "
+                         "which the far field carries")
     ap.add_argument("--keep", type=Path, default=None, help="keep the run folders here")
     ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
                     help="only compare DIR/analytic and DIR/farfield of an earlier --keep run")
@@ -112,25 +121,30 @@ def main(argv=None) -> int:
         return report(compare(dirs), args, walls, dirs)
     base = args.keep or Path(tempfile.mkdtemp(prefix="wc_source_"))
     dirs, walls = {}, {}
-    for name, data in scenes(args.dp, args.duration, args.inlet).items():
+    for name, data in scenes(args.dp, args.duration, args.inlet, args.analytic_frame).items():
         out = base / name
-        r = run_cli(["run", str(write_scene(data, base / f"{name}.toml")), "--out", str(out), "--quiet"])
-        if r["rc"] != 0:
-            print(f"{name}: exit {r['rc']}\n{r['stderr'][-2000:]}")
-            return 1
+        path = base / f"{name}.toml"
+        if (out / "run_info.json").is_file() and path.is_file() and path.read_text() == dump_toml(data):
+            print(f"{name}: reusing the finished run in {out} (same scene)")
+        else:
+            r = run_cli(["run", str(write_scene(data, path)), "--out", str(out), "--quiet"])
+            if r["rc"] != 0:
+                print(f"{name}: exit {r['rc']}\n{r['stderr'][-2000:]}")
+                return 1
         dirs[name] = out
         walls[name] = json.loads((out / "run_info.json").read_text())["wall_time_s"]
     return report(compare(dirs), args, walls, dirs)
 
 
 def report(rows, args, walls, dirs) -> int:
-    print(f"\nfar-field source against analytic source, dp {args.dp}, {args.duration} s, inlet {args.inlet}")
+    frame = getattr(args, "analytic_frame", "zero_current")
+    print(f"\nfar-field source against analytic source ({frame}), dp {args.dp}, {args.duration} s, inlet {args.inlet}")
     print_table(rows, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("target_phase_offset_deg", "{:.1f}"),
                        ("amplitude_ratio", "{:.4f}"), ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}")])
     ok = all(abs(r.get("amplitude_ratio", np.nan) - 1) <= 0.02 and r.get("max_diff_over_H", np.nan) <= 0.02
              for r in rows if r["window_s"] > 0)
     print(f"within 2 %: {ok}; SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
-    path = write_json("source_equivalence", {"dp": args.dp, "duration": args.duration, "inlet": args.inlet,
+    path = write_json("source_equivalence", {"analytic_frame": frame, "dp": args.dp, "duration": args.duration, "inlet": args.inlet,
                                              "rows": rows, "within_2_percent": ok, "wall_s": walls,
                                              "runs": {k: str(v) for k, v in dirs.items()}})
     print(f"wrote {path}")
