@@ -29,9 +29,10 @@ class WaveSection(Section):
     height: float = option(0.08, gt=0.0, units="m", doc="wave height H (crest to trough)")
     period: float | None = option(None, gt=0.0, units="s", doc="wave period T (or give wavelength)")
     wavelength: float | None = option(None, gt=0.0, units="m", doc="wavelength L (or give period)")
-    depth: float = option(1.0, gt=0.0, units="m", doc="still-water depth h of the target wave")
+    depth: float = option(1.0, gt=0.0, le=11000.0, units="m", doc="still-water depth h of the target wave "
+                           "(at most the ocean's deepest, 11 km)")
     fenton_order: int = option(20, ge=2, le=64, doc="Fourier terms of the stream-function wave")
-    gravity: float = option(9.81, gt=0.0, units="m s-2", doc="gravitational acceleration")
+    gravity: float = option(9.81, gt=0.0, le=100.0, units="m s-2", doc="gravitational acceleration")
 
     def validate(self, name: str) -> None:
         if (self.period is None) == (self.wavelength is None):
@@ -260,7 +261,12 @@ def _validate_scene(s: Scene) -> None:
 
 def _validate_wave(s: Scene) -> None:
     w = s.wave
-    L = w.length_estimate
+    try:
+        L = w.length_estimate
+    except (ArithmeticError, ValueError):      # dispersion unsolvable in floating point
+        key, value = ("wave.period", w.period) if w.period is not None else ("wave.wavelength", w.wavelength)
+        raise SceneError(key, value, f"a value for which linear dispersion can be solved at depth "
+                                     f"{w.depth} m and g = {w.gravity} m s-2") from None
     hmax = breaking_height(w.depth, L)
     if w.height >= hmax:
         raise SceneError("wave.height", w.height,

@@ -260,5 +260,8 @@ def scene_wave(wave_section, closed_flume: bool) -> TargetWave:
 
 
 def ursell_number(height: float, depth: float, length: float) -> float:
-    """Ur = H L^2 / h^3."""
-    return height * length ** 2 / depth ** 3
+    """Ur = H L^2 / h^3, computed as (H / h) (L / h)^2; inf where that overflows."""
+    try:
+        return (height / depth) * (length / depth) ** 2
+    except OverflowError:
+        return math.inf

@@ -30,7 +30,7 @@ class SPHSection(Section):
     boundary_layers: int = option(0, ge=0, doc="layers of boundary particles (0 = enough for 2h)")
     rho0: float = option(1000.0, gt=0.0, units="kg m-3", doc="reference density")
     gamma: float = option(7.0, ge=1.0, doc="Tait exponent")
-    gravity: float = option(9.81, ge=0.0, units="m s-2", doc="gravitational acceleration")
+    gravity: float = option(9.81, ge=0.0, le=100.0, units="m s-2", doc="gravitational acceleration")
     tank_length: float = option(1.0, gt=0.0, units="m", doc="tank length (x from 0)")
     tank_height: float = option(1.5, gt=0.0, units="m", doc="tank wall height (z from the bed)")
     water_depth: float = option(1.0, gt=0.0, units="m", doc="still-water depth of the fluid layer")

@@ -146,3 +146,14 @@ def test_fuzzed_overrides_of_a_valid_scene(key, value):
         scene_from_dict(data)
     except SceneError as exc:
         assert exc.key.startswith(key.split("[")[0].split(".")[0])
+
+
+@pytest.mark.parametrize("key,value", [("depth", 5.643803094122362e102), ("period", 1e-300),
+                                       ("gravity", 1e308), ("wavelength", 1e308)])
+def test_extreme_wave_values_are_refused_not_overflowed(key, value):
+    """Found by the fuzzer: these overflowed in the dispersion or Ursell checks."""
+    wave = {"theory": "stokes2", "height": 0.08, "period": 2.0, "depth": 1.0, key: value}
+    if key == "wavelength":
+        wave.pop("period")
+    with pytest.raises(SceneError, match="wave."):
+        scene_from_dict({"wave": wave, "run": {"duration": 1.0}})
