@@ -91,7 +91,7 @@ def damping_advice(scene, limit: float = 0.02) -> list[str]:
     s_best, r_best = best_strength(T, sph.water_depth, sph.damping_length, sph.damping_shape, sph.gravity)
     line = (f"sph.damping_length = {sph.damping_length:g} m with sph.damping_strength = {sph.damping_strength:g} "
             f"({sph.damping_shape}): the zone reflects {100 * r.coefficient:.1f} % of the wave (linear theory, "
-            f"sph.damping_reflection; measured in SPH on stokes2_intermediate at dp 0.04: 4.9 % against 5.6 % "
+            f"sph.damping_reflection; measured in SPH on stokes2_intermediate at dp 0.04: 5.0 % against 5.6 % "
             f"predicted for 4 m and 10 1/s). The inlet sends the reflected wave back, so gauge errors change "
             f"after the first round trip. At this length, sph.damping_strength = {s_best:.2g} gives "
             f"{100 * r_best:.1f} %")

@@ -59,7 +59,7 @@ def test_check_advises_against_measured_inaccurate_wave_settings(capsys):
 
 def test_check_reports_damping_zone_reflection_and_advises_on_strong_ones(capsys):
     """The scene's zone (6 m, 6 1/s) reflects under 1 %; the former 4 m, 10 1/s zone 5-6 %
-    (SPH measured 4.9 %, benchmarks/damping_reflection.py), and check says what reflects less."""
+    (SPH measured 5.0 %, benchmarks/damping_reflection.py), and check says what reflects less."""
     root = Path(__file__).resolve().parents[2]
     scene = str(root / "configs" / "stokes2_intermediate.toml")
     assert main(["check", scene, "--json"]) == 0
