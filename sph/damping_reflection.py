@@ -56,7 +56,7 @@ def _solve_pressure(x, z, beta, omega, g, k_forcing):
     west = np.concatenate([[0.0], a_half])                 # a_{i-1/2}
     east = np.concatenate([a_half, [0.0]])                 # a_{i+1/2}
     west[-1] *= 2.0                                        # wall: ghost p_n = p_{n-2}
-    Dx = sp.diags([west[1:], -(west + east), east[:-1]], [-1, 0, 1], format="lil") / dx**2
+    Dx = sp.diags([west[1:], -(west + east), east[:-1]], [-1, 0, 1]) / dx**2
     lower = np.ones(nz - 1)
     lower[-1] = 2.0                                        # surface ghost
     upper = np.ones(nz - 1)
@@ -75,15 +75,18 @@ def _solve_pressure(x, z, beta, omega, g, k_forcing):
 
 
 def fit_incident_reflected(x, p_surface, k_guess):
-    """Least-squares I, R, k with p ~ I exp(i k x) + R exp(-i k x) (k searched near k_guess)."""
-    def solve(k):
-        M = np.stack([np.exp(1j * k * x), np.exp(-1j * k * x)], axis=1)
-        coef, *_ = np.linalg.lstsq(M, p_surface, rcond=None)
-        return coef, np.linalg.norm(M @ coef - p_surface)
+    """Least-squares I, R, k with p ~ I exp(i k x) + R exp(-i k x): the separation of
+    ``coupler.analysis.separate_incident_reflected`` at each k, k searched near k_guess
+    for the smallest residual (the discrete wavenumber differs slightly from k_guess)."""
+    from coupler.analysis import separate_incident_reflected
 
-    best = minimize_scalar(lambda k: solve(k)[1], bounds=(0.9 * k_guess, 1.1 * k_guess),
+    def residual(k):
+        I, R = separate_incident_reflected(x, p_surface, k)
+        return np.linalg.norm(I * np.exp(1j * k * x) + R * np.exp(-1j * k * x) - p_surface)
+
+    best = minimize_scalar(residual, bounds=(0.9 * k_guess, 1.1 * k_guess),
                            method="bounded", options={"xatol": 1e-10 * k_guess})
-    (I, R), _ = solve(best.x)
+    I, R = separate_incident_reflected(x, p_surface, best.x)
     return I, R, float(best.x)
 
 
