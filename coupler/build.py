@@ -38,8 +38,9 @@ def plan(scene) -> list[str]:
     return lines
 
 
-def advice(scene) -> list[str]:
-    """Measured accuracy warnings for the scene's settings (README, "Accuracy of the SPH wave")."""
+def advice(scene, damping_reflection=None) -> list[str]:
+    """Measured accuracy warnings for the scene's settings (README, "Accuracy of the SPH wave").
+    ``damping_reflection``: the scene's :func:`damping_reflection_of`, if already computed."""
     lines = []
     sph = scene.sph
     if sph is not None and sph.inlet != "none" and (sph.coefh < 1.5 or sph.boundary == "dbc"):
@@ -58,7 +59,7 @@ def advice(scene) -> list[str]:
                          f"{100 * at_far:.1f} % at x = {far:g} m (measured at dp 0.04, coefh 1.5, mDBC: 1.2 %/m "
                          "against 1.0 %/m predicted); sph.viscosity = 'laminar' removed it there (-0.2/-1.6/-2.2 % "
                          "instead of -1.9/-5.8/-9.6 % at 0.5/1.0/1.5 L)")
-    lines += damping_advice(scene)
+    lines += damping_advice(scene, damping_reflection)
     return lines
 
 
@@ -76,10 +77,11 @@ def damping_reflection_of(scene):
     return zone_reflection(zone, target_wave(scene).period, sph.water_depth, sph.gravity)
 
 
-def damping_advice(scene, limit: float = 0.02) -> list[str]:
+def damping_advice(scene, reflection=None, limit: float = 0.02) -> list[str]:
     """A warning when the damping zone reflects more than ``limit`` of the wave, with the
-    strength that reflects least at this length and a length that meets the limit."""
-    r = damping_reflection_of(scene)
+    strength that reflects least at this length and a length that meets the limit
+    (``reflection``: the scene's :func:`damping_reflection_of`, if already computed)."""
+    r = reflection if reflection is not None else damping_reflection_of(scene)
     if r is None or r.coefficient <= limit:
         return []
     from coupler.coupled import target_wave

@@ -71,18 +71,16 @@ def _load(args):
 
 
 def cmd_check(args) -> int:
-    from coupler.build import advice, plan
+    from coupler.build import advice, damping_reflection_of, plan
     from coupler.cost import farfield_cost, sph_cost
 
     scene = _load(args)
-    report = {"scene": scene.to_dict(), "builds": plan(scene), "advice": advice(scene)}
+    refl = damping_reflection_of(scene)
+    report = {"scene": scene.to_dict(), "builds": plan(scene), "advice": advice(scene, refl)}
     if scene.farfield is not None:
         report["farfield"] = farfield_cost(scene) | {"layout": scene.farfield_layout()}
     if scene.sph is not None:
-        from coupler.build import damping_reflection_of
-
         report["sph"] = sph_cost(scene)
-        refl = damping_reflection_of(scene)
         report["sph"]["damping_reflection"] = None if refl is None else refl.coefficient
     if args.tolerance:
         from coupler.tolerance import suggest
