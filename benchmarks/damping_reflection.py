@@ -28,7 +28,9 @@ import numpy as np  # noqa: E402
 from benchmarks._common import print_table, run_cli, scene_variant, write_json, write_scene  # noqa: E402
 
 SCENE = ROOT / "configs" / "stokes2_intermediate.toml"
-FLUID_LENGTH = 10.46          # 2 L of fluid ahead of the zone, as in the scene
+_BASE = scene_variant(SCENE)
+PERIOD, DEPTH = _BASE["wave"]["period"], _BASE["wave"]["depth"]
+FLUID_LENGTH = _BASE["sph"]["tank_length"] - _BASE["sph"]["damping_length"]   # 2 L ahead of the zone
 GAUGES = [6.0, 6.7, 7.4, 8.1, 8.8, 9.5, 10.2]
 
 
@@ -44,7 +46,13 @@ def parse_zone(text: str):
         length, strength = float(parts[0]), float(parts[1])
     except ValueError:
         raise argparse.ArgumentTypeError(f"--zones: '{text}' is not LENGTH:STRENGTH[:SHAPE]") from None
-    return length, strength, parts[2] if len(parts) == 3 else "quadratic"
+    from sph.damping import SHAPES
+
+    shape = parts[2] if len(parts) == 3 else "quadratic"
+    if length <= 0 or strength <= 0 or shape not in SHAPES:
+        raise argparse.ArgumentTypeError(f"--zones: '{text}': LENGTH > 0 m, STRENGTH > 0 1/s, SHAPE one of "
+                                         f"{', '.join(SHAPES)}")
+    return length, strength, shape
 
 
 def measure(run_dir: Path, t_start: float):
@@ -58,12 +66,11 @@ def measure(run_dir: Path, t_start: float):
         t = ds.time.values
         eta = ds.eta.values
         xg = ds.x.values
-    period, depth = 2.0, 1.0
-    k = 2 * math.pi / airy_wavelength(depth, period)
-    m = window_whole_periods(t, t_start, t[-1], period)
+    k = 2 * math.pi / airy_wavelength(DEPTH, PERIOD)
+    m = window_whole_periods(t, t_start, t[-1], PERIOD)
     Z = []
     for j in range(xg.size):
-        _, A, p = harmonic_fit(t[m], eta[m, j], 2 * math.pi / period, 3)
+        _, A, p = harmonic_fit(t[m], eta[m, j], 2 * math.pi / PERIOD, 3)
         Z.append(A[0] * np.exp(1j * p[0]))
     I, R = separate_incident_reflected(xg, Z, k)
     return abs(R / I), abs(I), (float(t[m][0]), float(t[m][-1]))
@@ -108,7 +115,7 @@ def main(argv=None):
             info = run_dir / "run_info.json"
             wall = json.loads(info.read_text()).get("wall_time_s") if info.exists() else None
         R, I, window = measure(run_dir, args.window_start)
-        theory = zone_reflection(DampingZone(0.0, length, strength, shape), 2.0, 1.0).coefficient
+        theory = zone_reflection(DampingZone(0.0, length, strength, shape), PERIOD, DEPTH).coefficient
         rows.append(dict(zone=label, length_m=length, strength=strength, shape=shape, dp=args.dp,
                          R_sph=R, R_linear=theory, incident_amplitude=I, window=window, wall_s=wall))
     print_table(rows, [("zone", "{}"), ("R_sph", "{:.3f}"), ("R_linear", "{:.3f}"),
