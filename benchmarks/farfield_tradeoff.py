@@ -78,8 +78,10 @@ def oceanwave3d_case(overrides=()) -> dict:
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
     sel = (m.x >= 2.0) & (m.x <= 6.0)
-    err = float(np.abs(m.eta - m.target.eta(m.x, m.time))[sel].max())
-    return dict(nx=m.grid.nx, nz=m.grid.nz, steps=steps, dt=m.dt, t_end=m.time,
+    diff = (m.eta - m.target.eta(m.x, m.time))[sel]
+    err = float(np.abs(diff).max())
+    return dict(err_rms_over_H_2to6m=float(np.sqrt(np.mean(diff ** 2))) / m.target.height,
+                overrides=list(overrides),nx=m.grid.nx, nz=m.grid.nz, steps=steps, dt=m.dt, t_end=m.time,
                 t_over_T=m.time / m.target.period, phase_speed=m.target.c,
                 err_over_H_2to6m=err / m.target.height, wall_s=wall, cpu_s=cpu,
                 point_steps_per_s=m.grid.nx * m.grid.nz * steps / wall,
@@ -105,12 +107,15 @@ def main(argv=None):
                   f"{r['wall_per_period_s']:11.4f} {r['cpu_per_period_s']:10.4f} "
                   f"{r['point_steps_per_s']:11.3e} {r['mean_gmres_iterations']:8.2f}", flush=True)
     ows = {}
-    for label, ov in (("from rest (return current ramped)", ()),
-                      ("return current imposed at t = 0", ("farfield.return_current=imposed",))):
+    for label, ov in (("at rest relative to the return current (the scene)", ()),
+                      ("literally from rest (return current ramped)", ("farfield.return_current=ramped",)),
+                      ("scene, uniform absorption current, Jacobsen blend (before)",
+                       ("farfield.absorption_current=uniform", "farfield.generation_weight=jacobsen"))):
         ow = oceanwave3d_case(ov)
         ows[label] = ow
         print(f"\nOceanWave3D-like flume, {label}: {ow['nx']} x {ow['nz']}, {ow['steps']} RK4 steps, "
-              f"t = {ow['t_over_T']:.2f} T: max|eta - exact|/H (2-6 m) = {ow['err_over_H_2to6m']:.4f}, "
+              f"t = {ow['t_over_T']:.2f} T: max|eta - exact|/H (2-6 m) = {ow['err_over_H_2to6m']:.4f} "
+              f"(rms {ow['err_rms_over_H_2to6m']:.4f}), "
               f"time stepping {ow['wall_s']:.2f} s wall, {ow['cpu_s']:.2f} s CPU "
               f"({ow['point_steps_per_s']:.3e} point-steps/s, "
               f"{ow['mean_gmres_iterations']:.2f} GMRES iterations per solve)")

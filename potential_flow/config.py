@@ -48,6 +48,16 @@ class FarfieldSection(Section):
                                  "frame) is ramped in with the wave, or imposed everywhere from t = 0 "
                                  "(then only the wave is ramped; avoids a start-up seiche)")
 
+    generation_weight: str = option("jacobsen", choices=("jacobsen", "cubic", "oceanwave3d"),
+                                    doc="generation-zone blend: Jacobsen et al. (2012) exponential, "
+                                    "the clamped cubic 3s^2 - 2s^3 (OceanWave3D's type 10), or "
+                                    "OceanWave3D's mirrored exponential (type 11)")
+    absorption_current: str = option("wave", choices=("wave", "uniform"),
+                                     doc="relaxation domains: mean current in the absorption zone, the "
+                                     "return current of the wave left there (zero mean flux, default) "
+                                     "or the target's uniform current up to the end wall (a mass "
+                                     "source that drives a through-flow; potential_flow.relaxation)")
+
     def validate(self, name: str) -> None:
         if self.smoothing_window:
             if self.smoothing_window < 5 or self.smoothing_window % 2 == 0:

@@ -74,7 +74,8 @@ class PotentialFlowModel:
                  smoothing_window: int = 0, smoothing_order: int = 4, smoothing_every: int = 10,
                  breaking_filter: bool = False, breaking_acceleration: float = 0.5,
                  order_sigma: int | None = None, use_numba: bool = True,
-                 return_current: str = "ramped", spectral_filter: float = 0.0):
+                 return_current: str = "ramped", spectral_filter: float = 0.0,
+                 generation_weight: str = "jacobsen", absorption_current: str = "wave"):
         self.grid = grid
         self.target = target
         self.g = float(g if g is not None else target.g)
@@ -118,7 +119,8 @@ class PotentialFlowModel:
         self.zones = None
         if boundary == "relaxation" and (generation > 0 or absorption > 0):
             self.zones = RelaxationZones(self.x, grid.length, generation, absorption, target,
-                                         ramp_periods * target.period)
+                                         ramp_periods * target.period, weight=generation_weight,
+                                         absorption_current=absorption_current)
             if return_current == "imposed":
                 self.zones.ramp_current = False
                 if initial == "rest":   # at rest relative to the return current
@@ -165,7 +167,9 @@ class PotentialFlowModel:
                    smoothing_order=ff.smoothing_order, smoothing_every=ff.smoothing_every,
                    breaking_filter=ff.breaking_filter,
                    breaking_acceleration=ff.breaking_acceleration,
-                   return_current=ff.return_current, spectral_filter=ff.spectral_filter)
+                   return_current=ff.return_current, spectral_filter=ff.spectral_filter,
+                   generation_weight=ff.generation_weight,
+                   absorption_current=ff.absorption_current)
 
     # ------------------------------------------------------------------ dynamics
     def _solve(self, eta, phi_s, t, x0=None):

@@ -14,13 +14,29 @@ Fluids 70, eq. 7) (OceanWave3D's GammaFunctions.f90 type 11 is the mirrored expo
 chi = 0 at the inner edge of the zone (Gamma = 1: the computed solution) and chi = 1 at
 the boundary (Gamma = 0: the target). Generation zone at x = 0: the target is the
 incident wave, ramped in over ``ramp_periods`` by R(t) = (1 - cos(pi t / T_ramp)) / 2
-(then 1; OceanWave3D ramps linearly); absorption zone at x = length: the target is the wave-free mean flow of the
-incident wave, eta = 0 and phi_s = R(t) (U x + p0 - C t), U the target's uniform current
-(the return current of a zero-mass-flux wave, ``TargetWave.zero_mass_flux``), p0 the
-phase-mean of the target phi_s - U x and C its Bernoulli constant. With U = 0 this is
-relaxation to still water. Keeping U in the absorption zone lets the interior carry the
-same return current as the generated wave; relaxing phi_s to 0 there instead would pin the
-interior mean current to zero and the waves would travel in the zero-Eulerian-current frame.
+(then 1; OceanWave3D ramps linearly); absorption zone at x = length: the target is the
+wave-free mean flow of the incident wave, eta = 0 and phi_s = R(t) (p0 - C t + U X(x)), U the
+target's uniform current (the return current of a zero-mass-flux wave,
+``TargetWave.zero_mass_flux``), p0 the phase-mean of the target phi_s - U x and C its
+Bernoulli constant. With U = 0 this is relaxation to still water. Keeping U in the
+absorption zone lets the interior carry the same return current as the generated wave;
+relaxing phi_s to 0 there instead would pin the interior mean current to zero and the waves
+would travel in the zero-Eulerian-current frame.
+
+The mean current inside the absorption zone (``absorption_current``):
+
+- ``"wave"`` (default): the return current of the wave that is left. In a closed flume the
+  mean flux through every section is zero, so the Eulerian mean current is
+  u(x) = -M(x) / h, with the wave's mass flux M = g <eta'^2> / c (linear theory; Dean &
+  Dalrymple 1991, ch. 10). That is U r(x), r = <eta'^2> / <eta_T'^2> the local wave
+  variance (a one-wavelength moving average, mirrored at the end wall) over the target's,
+  clipped to [0, 1]; X(x) = x_a + int_{x_a}^x r dx' from the zone's inner edge x_a.
+- ``"uniform"``: X = x, the target's U right up to the end wall, where no wave is left
+  to need it. That forces a current against the wall, and the zone becomes a mass source.
+  On the OceanWave3D-like flume (``configs/farfield_streamfunction.toml``) it drove a steady
+  through-flow of -1.1e-3 m2/s (18 % of M) across the interior. The through-flow
+  Doppler-shifted the wave (delta k / k = -delta U / c_g) and made its phase lag grow by
+  0.8 deg per metre (1.9 deg over 2-6 m at 20 T). With ``"wave"`` it is below 1.5e-4 m2/s.
 """
 from __future__ import annotations
 
@@ -35,9 +51,13 @@ def gamma_weight(chi: np.ndarray, kind: str = "jacobsen", p: float = 3.5) -> np.
     ``jacobsen``: 1 - (exp(chi^p) - 1) / (e - 1) (Jacobsen et al. 2012, eq. 7);
     ``oceanwave3d``: (exp(xi^p) - 1) / (e - 1) with xi = 1 - chi the distance from the
     boundary (OceanWave3D GammaFunctions.f90, type 11), which relaxes much more strongly
-    inside the zone.
+    inside the zone; ``cubic``: 3 xi^2 - 2 xi^3, the clamped cubic (OceanWave3D's type 10,
+    the inner blend of its stream-function example), zero slope at both ends.
     """
     chi = np.clip(np.asarray(chi, float), 0.0, 1.0)
+    if kind == "cubic":
+        s = 1.0 - chi
+        return s * s * (3.0 - 2.0 * s)
     if kind == "oceanwave3d":
         return (np.exp((1.0 - chi) ** p) - 1.0) / (math.e - 1.0)
     return 1.0 - (np.exp(chi ** p) - 1.0) / (math.e - 1.0)
@@ -90,7 +110,7 @@ class RelaxationZones:
 
     def __init__(self, x: np.ndarray, length: float, generation: float, absorption: float,
                  target=None, ramp_time: float = 0.0, absorb_phi: bool = True,
-                 weight: str = "jacobsen"):
+                 weight: str = "jacobsen", absorption_current: str = "wave"):
         """``weight``: the generation-zone weight kind of :func:`gamma_weight` (the
         absorption zone always uses Jacobsen's; OceanWave3D's steeper weight there made
         the OceanWave3D-like flume unstable)."""
@@ -124,6 +144,11 @@ class RelaxationZones:
             xl = np.arange(32) * (target.length / 32)
             self._p0 = float(np.mean(target.model_surface_potential(xl, 0.0) - self._U * xl))
             self._C = float(target.bernoulli_constant)
+        if absorption_current not in ("wave", "uniform"):
+            raise ValueError(f"absorption_current must be 'wave' or 'uniform', not {absorption_current!r}")
+        self._variance = None
+        if absorption_current == "wave" and self._U != 0.0 and self.abs_mask.any():
+            self._variance = LocalVariance(self.x, self.abs_mask, target)
 
     def mean_potential(self, x, t):
         """The wave-free mean-flow potential U x + p0 - C t of the target."""
@@ -146,14 +171,63 @@ class RelaxationZones:
         if self.abs_mask.any():
             m = self.abs_mask
             ga = self.gamma_abs[m]
+            if self._variance is not None:   # the wave that is left, before it is damped
+                self._variance.update(eta)
             eta[m] *= ga
             if not self.absorb_phi:
                 pass
             elif self._U != 0.0:
                 r = ramp(t, self.ramp_time)
-                phi_T = self.mean_potential(self._xa, t)
+                xa = self._xa if self._variance is None else self._variance.coordinate
+                phi_T = self.mean_potential(xa, t)
                 if self.ramp_current:
                     phi_T = r * phi_T
                 phi_s[m] = ga * phi_s[m] + (1 - ga) * phi_T
             else:
                 phi_s[m] *= ga
+
+
+class LocalVariance:
+    """The return-current coordinate X(x) of an absorption zone (module docstring).
+
+    ``update(eta)`` estimates the local wave variance over the zone by a one-wavelength
+    trapezoidal moving average of eta and eta^2 (a box of one wavelength removes every
+    harmonic of the wave), mirrored at the end wall, and sets
+    ``coordinate`` = x_a + int_{x_a}^x r dx' on the zone's nodes, r = var / var_target.
+    """
+
+    def __init__(self, x: np.ndarray, mask: np.ndarray, target):
+        self.x = np.asarray(x, float)
+        self.idx = np.flatnonzero(mask)
+        if self.idx[-1] != self.x.size - 1:
+            raise ValueError("the absorption zone must end at the last node")
+        self.dx = float(self.x[1] - self.x[0])
+        self.half = max(1, int(round(target.length / self.dx)) // 2)
+        n = 2 * self.half
+        w = np.ones(n + 1)
+        w[0] = w[-1] = 0.5
+        self.w = w / n
+        self.first = max(0, int(self.idx[0]) - self.half)
+        xs = np.arange(64) * (target.length / 64)
+        self.var_target = float(np.var(target.eta(xs, 0.0)))
+        self.coordinate = self.x[self.idx].copy()
+
+    def ratio(self, eta: np.ndarray) -> np.ndarray:
+        """r = local variance / target variance on the zone's nodes, clipped to [0, 1]."""
+        h = self.half
+        seg = np.asarray(eta, float)[self.first:]
+        ext = np.concatenate([seg, seg[-2:-h - 2:-1]])        # mirror at the end wall
+        lead = int(self.idx[0]) - self.first                    # nodes before the zone
+        if lead < h:                                            # a zone that starts near x = 0
+            ext = np.concatenate([np.full(h - lead, seg[0]), ext])
+        mean = np.convolve(ext, self.w, mode="valid")
+        mean2 = np.convolve(ext * ext, self.w, mode="valid")
+        var = (mean2 - mean * mean)[: self.idx.size]
+        return np.clip(var / self.var_target, 0.0, 1.0)
+
+    def update(self, eta: np.ndarray) -> None:
+        r = self.ratio(eta)
+        x = self.x[self.idx]
+        f = np.concatenate([[1.0], r])
+        xx = np.concatenate([[x[0] - self.dx], x])
+        self.coordinate = xx[0] + np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(xx))

@@ -81,3 +81,72 @@ def test_stokes2_scene_gauges_and_reflection():
         assert abs(dphase) < 2.0
     aI, aR = goda_suzuki(res[3][2], res[4][2], xg[3], xg[4], m.target.k)
     assert abs(aR) / abs(aI) < 0.02
+
+
+def _mean_flux(overrides, xs=(3.0, 4.0, 5.0), periods=6):
+    """Time-mean volume flux int_{-h}^{eta} u dz (m2/s) at xs over the last ``periods``
+    periods of the OceanWave3D-like flume (641 steps), and the target's Stokes flux M."""
+    scene = load_scene(FLUME, ["farfield.return_current=imposed", *overrides])
+    m = PotentialFlowModel.from_scene(scene)
+    T = m.target.period
+    xs = np.asarray(xs, float)
+    s = np.linspace(0.0, 1.0, 41)
+    steps = int(round(scene.run.duration / m.dt))
+    first = steps - int(round(periods * T / m.dt))
+    q = []
+    for i in range(steps):
+        m.time_step()
+        if i >= first:
+            d = m.eta_at(xs) + 1.0
+            z = -1.0 + d[:, None] * s[None, :]
+            u, _ = m.velocity_at(np.repeat(xs, s.size).reshape(z.shape), z)
+            q.append(np.trapezoid(u, z, axis=1))
+    return np.mean(q, axis=0), -m.target.current * m.target.depth
+
+
+FLUME = Path(__file__).resolve().parents[2] / "configs" / "farfield_streamfunction.toml"
+
+
+def test_closed_flume_carries_no_mean_flux():
+    """Mass conservation in a closed flume: in the steady state the mean volume flux through
+    every section is zero (the Stokes flux M of the wave is returned by the current).
+    Measured at 3, 4, 5 m over 13.3-15.6 s: with the absorption zone's mean current taken
+    from the wave that is left there, +1.5/+1.2/+1.7 % of M; with the target's uniform
+    current forced up to the end wall the zone is a mass source, -7.8/-7.9/-7.0 % of M
+    (-18 % by 20 s in a 12 m flume with a 6 m zone)."""
+    q, M = _mean_flux(["farfield.absorption_current=wave"])
+    assert np.all(np.abs(q) < 0.03 * M), q / M
+    q_uniform, _ = _mean_flux(["farfield.absorption_current=uniform"])
+    assert np.all(q_uniform < -0.05 * M), q_uniform / M
+
+
+def test_cubic_weight_is_clamped():
+    chi = np.linspace(0, 1, 11)
+    g = gamma_weight(chi, "cubic")
+    assert g[0] == 1.0 and g[-1] == 0.0
+    s = 1 - chi
+    np.testing.assert_allclose(g, 3 * s ** 2 - 2 * s ** 3)
+    eps = 1e-6   # zero slope at both ends
+    assert abs(gamma_weight(eps, "cubic") - 1) < 1e-10 and gamma_weight(1 - eps, "cubic") < 1e-10
+
+
+def test_local_variance_ratio_follows_the_remaining_wave():
+    """Independent check of the return-current weight r(x) = <eta'^2> / <eta_T'^2>: a
+    linear wave whose amplitude decays as a(x) gives r = (a / a0)^2 (a box of one
+    wavelength averages cos^2 to 1/2 exactly, up to the slow change of a)."""
+    from potential_flow.relaxation import LocalVariance
+    w = make_wave("airy", 0.02, 1.0, period=2.0)
+    L, k = w.length, w.k
+    x = np.linspace(0.0, 6 * L, 6 * 32 + 1)
+    mask = x > 3 * L
+    lv = LocalVariance(x, mask, w)
+    a = np.where(x > 3 * L, 0.01 * np.exp(-0.05 * (x - 3 * L) / L), 0.01)
+    eta = a * np.cos(k * x + 0.3) + 0.002          # a mean level must not count
+    r = lv.ratio(eta)
+    xz = x[mask]
+    inner = xz < 6 * L - L / 2                      # away from the mirrored end
+    np.testing.assert_allclose(r[inner], (a[mask][inner] / 0.01) ** 2, rtol=0.02)
+    assert np.all(lv.ratio(np.zeros_like(x)) == 0.0)
+    lv.update(eta)   # X(x) grows more slowly than x where the wave has decayed
+    dX = np.diff(lv.coordinate) / np.diff(xz)
+    assert np.all(dX <= 1.0 + 1e-12) and dX[-1] < dX[0]
