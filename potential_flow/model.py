@@ -233,7 +233,7 @@ class PotentialFlowModel:
             self._ghist, self._ghist_dt, self._glast = [], dt, None
         self._stage, self._gcur, self._ginc = 0, [], []
         if self.zones is not None and self.relax_stages:
-            hook = lambda ts, ys: self.zones.apply(ts, ys[0], ys[1])  # noqa: E731
+            hook = lambda ts, ys: self.zones.apply(ts, ys[0], ys[1], refresh=False)  # noqa: E731
         try:
             eta, phi_s = rk_step(self._rhs, t0, (self.eta, self.phi_s), dt, RK4, stage_hook=hook)
         finally:

@@ -154,8 +154,10 @@ class RelaxationZones:
         """The wave-free mean-flow potential U x + p0 - C t of the target."""
         return self._U * np.asarray(x, float) + self._p0 - self._C * t
 
-    def apply(self, t: float, eta: np.ndarray, phi_s: np.ndarray) -> None:
-        """Blend eta and phi_s in place at time t."""
+    def apply(self, t: float, eta: np.ndarray, phi_s: np.ndarray, refresh: bool = True) -> None:
+        """Blend eta and phi_s in place at time t. ``refresh``: re-estimate the absorption
+        zone's return current from this eta (the model does it once per step, not per stage:
+        the wave variance there changes over periods, not stages)."""
         if self.gen_mask.any() and self.target is not None:
             r = ramp(t, self.ramp_time)
             m = self.gen_mask
@@ -171,7 +173,7 @@ class RelaxationZones:
         if self.abs_mask.any():
             m = self.abs_mask
             ga = self.gamma_abs[m]
-            if self._variance is not None:   # the wave that is left, before it is damped
+            if self._variance is not None and refresh:   # the wave left, before it is damped
                 self._variance.update(eta)
             eta[m] *= ga
             if not self.absorb_phi:
