@@ -59,6 +59,13 @@ def advice(scene, damping_reflection=None) -> list[str]:
                          f"{100 * at_far:.1f} % at x = {far:g} m (measured at dp 0.04, coefh 1.5, mDBC: 1.2 %/m "
                          "against 1.0 %/m predicted); sph.viscosity = 'laminar' removed it there (-0.2/-1.6/-2.2 % "
                          "instead of -1.9/-5.8/-9.6 % at 0.5/1.0/1.5 L)")
+    ff = scene.farfield
+    if ff is not None and ff.boundary != "periodic" and ff.nz <= ff.order + 1:
+        lines.append(f"farfield.nz = {ff.nz} with farfield.order = {ff.order}: every sigma stencil spans the "
+                     "whole column, and with walls or relaxation zones the nonlinear wave degrades (measured on "
+                     "configs/farfield_streamfunction.toml, max error over 2-6 m at 20 T: order 8 with nz 9, "
+                     "10, 13: 22, 4.2, 1.0 % of H; order 6 with nz 7, 8, 9: 6.1, 1.8, 1.3 %; order 2 with nz 3: "
+                     f"55 %, the wave is lost); use nz >= {ff.order + 3}")
     lines += damping_advice(scene, damping_reflection)
     return lines
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .stencils import derivative_matrix
+from .stencils import derivative_matrix, x_boundary_order
 
 CLUSTERINGS = ("cosine", "sine", "uniform")
 
@@ -107,8 +107,9 @@ class SigmaGrid:
         which is what OceanWave3D does as well (it differentiates h numerically).
         """
         p = order or self.order
-        Dx = derivative_matrix(self.x, p, 1, self.periodic, self.length)
-        Dxx = derivative_matrix(self.x, p, 2, self.periodic, self.length)
+        bo = x_boundary_order(p)
+        Dx = derivative_matrix(self.x, p, 1, self.periodic, self.length, bo)
+        Dxx = derivative_matrix(self.x, p, 2, self.periodic, self.length, bo)
         return Dx @ self.h, Dxx @ self.h
 
     def z_nodes(self, eta: np.ndarray) -> np.ndarray:

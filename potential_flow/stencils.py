@@ -8,6 +8,17 @@ A stencil of ``order`` p uses p + 1 nodes (centred where possible, shifted inwar
 -- off-centred, same size -- near non-periodic boundaries; OceanWave3D does the same).
 The centred first and second derivatives are then accurate to O(dx^p); the
 off-centred second derivative at a boundary is O(dx^(p-1)).
+
+Boundary closure in x: with walls, the one-sided 9-node stencils of order 8 make the
+discrete Dirichlet-to-Neumann operator of the sigma-transformed Laplace problem
+non-normal, with complex eigenvalues mu (|Im mu| up to 4.3 m^-1 on an 8 m flume, 129
+nodes): a free-surface mode at the wall then grows as exp(1.4 t) (1/s), whatever nz.
+Orders 2, 4, 6 give real, non-negative eigenvalues. So order 8 closes with order-6
+stencils on the nodes within four of a wall (``x_boundary_order``, the same window of 9
+nodes with two zero weights, so the sparse pattern does not change): the eigenvalues are
+then real (growth below 1e-6 /s), at the accuracy of order 6 next to the wall (the common
+remedy for high-order one-sided closures; Carpenter, Gottlieb & Abarbanel 1993,
+J. Comput. Phys. 108, 272-295). tests/potential_flow/test_stencils.py checks both.
 """
 from __future__ import annotations
 
@@ -15,6 +26,12 @@ import numpy as np
 import scipy.sparse as sp
 
 ORDERS = (2, 4, 6, 8)
+#: the order of the stencils next to a non-periodic end in x (module docstring)
+X_BOUNDARY_ORDER = {8: 6}
+
+
+def x_boundary_order(order: int) -> int:
+    return X_BOUNDARY_ORDER.get(order, order)
 
 
 def fornberg_weights(z: float, x: np.ndarray, m: int) -> np.ndarray:
@@ -57,10 +74,13 @@ def stencil_indices(n: int, size: int, periodic: bool) -> np.ndarray:
 
 
 def stencil_weights(nodes: np.ndarray, order: int, derivs: int = 2, periodic: bool = False,
-                    length: float | None = None):
+                    length: float | None = None, boundary_order: int | None = None):
     """Stencil indices (n, s) and weights (derivs + 1, n, s) at every node.
 
     ``nodes`` increasing; for ``periodic`` the period ``length`` unwraps the stencil.
+    ``boundary_order`` (non-periodic, below ``order``): the nodes within order/2 of either
+    end use the boundary_order + 1 nodes of their window nearest that end (zero weights on
+    the others), i.e. centred or off-centred stencils of that lower order.
     """
     nodes = np.asarray(nodes, float)
     n = nodes.size
@@ -74,13 +94,19 @@ def stencil_weights(nodes: np.ndarray, order: int, derivs: int = 2, periodic: bo
             offs = np.arange(s) - r
             xs = nodes[i] + offs * (length / n)  # uniform periodic grid
         w[:, i, :] = fornberg_weights(nodes[i], xs, derivs).T
+    if not periodic and boundary_order is not None and boundary_order < order and n > s:
+        r, m = order // 2, boundary_order + 1
+        for i in [*range(r), *range(n - r, n)]:
+            sub = np.arange(m) if i < r else np.arange(s - m, s)
+            w[:, i, :] = 0.0
+            w[:, i, sub] = fornberg_weights(nodes[i], nodes[idx[i, sub]], derivs).T
     return idx, w
 
 
 def derivative_matrix(nodes: np.ndarray, order: int, deriv: int, periodic: bool = False,
-                      length: float | None = None) -> sp.csr_matrix:
+                      length: float | None = None, boundary_order: int | None = None) -> sp.csr_matrix:
     """Sparse (n, n) matrix of the ``deriv``-th derivative of the given order."""
-    idx, w = stencil_weights(nodes, order, deriv, periodic, length)
+    idx, w = stencil_weights(nodes, order, deriv, periodic, length, boundary_order)
     n, s = idx.shape
     rows = np.repeat(np.arange(n), s)
     return sp.csr_matrix((w[deriv].ravel(), (rows, idx.ravel())), shape=(n, n))

@@ -201,3 +201,17 @@ def test_fuzzed_scene_files_never_traceback(tmp_path, capsys, lines):
     assert code in (0, 2)
     if code == 2:
         assert "scene key '" in err and "Traceback" not in err
+
+
+def test_check_advises_against_sigma_stencils_spanning_the_column(capsys):
+    root = Path(__file__).resolve().parents[2]
+    scene = str(root / "configs" / "farfield_streamfunction.toml")
+    assert main(["check", scene, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["advice"] == []
+    assert main(["check", scene, "--json", "--set", "farfield.order=8"]) == 0
+    (line,) = json.loads(capsys.readouterr().out)["advice"]
+    assert "farfield.nz = 9 with farfield.order = 8" in line and "nz >= 11" in line
+    # a periodic domain has no walls: order 8 with nz 9 is accurate there, no advice
+    assert main(["check", scene, "--json", "--set", "farfield.order=8", "--set", "farfield.boundary=periodic",
+                 "--set", "farfield.length=1.0", "--set", "farfield.initial=wave"]) == 0
+    assert json.loads(capsys.readouterr().out)["advice"] == []

@@ -48,3 +48,43 @@ def test_lagrange_interpolation():
     idx, w = lagrange_weights(x, xq, 7, periodic=True, length=L)
     f = np.sin(2 * np.pi * x / L)
     np.testing.assert_allclose((w * f[idx]).sum(1), np.sin(2 * np.pi * xq / L), atol=1e-6)
+
+
+def test_boundary_closure_is_exact_to_its_order_and_keeps_the_pattern():
+    from potential_flow.stencils import stencil_weights
+    x = np.linspace(0.0, 1.0, 21)
+    idx, w = stencil_weights(x, 8, 2, boundary_order=6)
+    idx8, w8 = stencil_weights(x, 8, 2)
+    np.testing.assert_array_equal(idx, idx8)          # same sparse pattern
+    np.testing.assert_allclose(w[:, 4:-4], w8[:, 4:-4])  # interior untouched
+    for i in [*range(4), *range(17, 21)]:
+        assert np.count_nonzero(w[1, i]) <= 7
+        p = x[idx[i]] ** 6                               # degree 6: exact
+        assert w[1, i] @ p == pytest.approx(6 * x[i] ** 5, abs=1e-8)
+        assert w[2, i] @ p == pytest.approx(30 * x[i] ** 4, abs=1e-6)
+
+
+def _wall_dtn_growth(order, nz=9, L=4.0, nx=65, h=1.0, g=9.81):
+    """Largest growth rate Re(lambda) of the linearised free-surface system
+    eta_t = D phi_s, phi_s_t = -g eta (lambda^2 = -g mu for the eigenvalues mu of the
+    discrete Dirichlet-to-Neumann operator D) in a flume with walls at both ends."""
+    from potential_flow.grid import SigmaGrid
+    from potential_flow.laplace import LaplaceSolver
+    grid = SigmaGrid.build(L, L / (nx - 1), nz, "cosine", periodic=False, depth=h, order=order)
+    s = LaplaceSolver(grid, order, solver="direct", walls=True)
+    z = np.zeros(grid.nx)
+    s.set_surface(z, z, z)
+    D = np.column_stack([s.surface_w(s.solve(e)) for e in np.eye(grid.nx)])
+    mu = np.linalg.eigvals(D)
+    return float(np.abs(np.sqrt(-g * mu.astype(complex)).real).max())
+
+
+def test_walled_free_surface_operator_is_neutrally_stable(monkeypatch):
+    """The exact problem has real, non-negative DtN eigenvalues (a neutral system). With
+    one-sided order-8 stencils at the walls the discrete operator has complex ones and a wall
+    mode grows (measured 1.4 /s on an 8 m flume of 129 nodes); the order-6 closure removes it."""
+    import potential_flow.stencils as st
+    for order in (4, 6, 8):
+        assert _wall_dtn_growth(order) < 1e-3
+    monkeypatch.setattr(st, "X_BOUNDARY_ORDER", {})
+    assert _wall_dtn_growth(8) > 0.1
