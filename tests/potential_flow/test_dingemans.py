@@ -79,7 +79,13 @@ def test_dingemans_upwave_and_crest_gauges(ratios):
                    "have ~7 and ~4 points per local wavelength, so the 1st keeps too much energy. "
                    "SG smoothing lowers the 2nd harmonic, not the 1st. The data are not stationary "
                    "either: 1st harmonic at gauge 5 is 13.4-13.6 mm in 25-35 s, 12.0 mm after 40 s "
-                   "(the model's is 13.7-14.2 mm throughout)")
+                   "(the model's is 13.7-14.2 mm throughout). Energy budget (free-wave flux "
+                   "sum_n g a_n^2 c_g(n omega) / 2 over harmonics 1-5, last 10 T, depth 0.8 m at gauges "
+                   "1, 2, 6): the measured flux at gauge 6 is 71 % of that at gauge 1 and 79 % of the "
+                   "model's, while the model keeps 93 %. Before the bar (gauge 2), data and model agree "
+                   "within 2 %. So the flume lost about a fifth of the wave's energy over the bar and the "
+                   "inviscid model cannot. sqrt(0.93 / 0.71) = 1.14 is the lee-side excess measured "
+                   "(1.14-1.16 at gauge 6). nz = 17 with 72 ppw: 1.129/1.089, as with nz = 9.")
 def test_dingemans_all_gauges_spec(ratios):
     assert np.all(np.abs(ratios[:, 0] - 1) < 0.05)
     assert np.all(np.abs(ratios[:, 1] - 1) < 0.15)
