@@ -64,7 +64,7 @@ def advice(scene, damping_reflection=None) -> list[str]:
         lines.append(f"farfield.nz = {ff.nz} with farfield.order = {ff.order}: every sigma stencil spans the "
                      "whole column, and with walls or relaxation zones the nonlinear wave degrades (measured on "
                      "configs/farfield_streamfunction.toml, max error over 2-6 m at 20 T: order 8 with nz 9, "
-                     "10, 13: 22, 4.2, 1.0 % of H; order 6 with nz 7, 8, 9: 6.1, 1.8, 1.3 %; order 2 with nz 3: "
+                     "10, 13: 22, 4.1, 1.0 % of H; order 6 with nz 7, 8, 9: 6.1, 1.8, 1.3 %; order 2 with nz 3: "
                      f"55 %, the wave is lost); use nz >= {ff.order + 3}")
     lines += damping_advice(scene, damping_reflection)
     return lines
