@@ -105,6 +105,51 @@ class BufferZone:
             return mine & (ps.pos[:, 0] < self.x_a)
         return mine & (ps.pos[:, 0] > self.x_b)
 
+    def snap_to_rows(self, model, split=None) -> int:
+        """Put buffer particles that are off the row lattice z_j = (j + 1/2) dp (fluid that
+        entered the zone and was converted) onto their nearest row, and remove those whose
+        slot on that row is already taken (within 0.75 dp in x of another buffer particle).
+
+        Row-lattice inlets (Inlet U, InOut U+) drive their buffer with w = 0, so nothing
+        separates a converted particle from the row particles it slides past: without
+        this, pairs closer than dp / 2 formed at x0 from t = 4 s on (Inlet U, dp 0.02,
+        stokes2_intermediate), their pressure pushed fluid through the bed just
+        downstream from 6.5 s, and the run stopped at 9.1 s (fluid at 20.8 m/s). Returns
+        the number removed (counted in ``removed`` / ``removed_mass``)."""
+        ps = model.particles
+        dp = self.dp
+        mine = self.members(ps, split)
+        if not mine.any():
+            return 0
+        z = ps.pos[:, 1]
+        row = np.floor(z / dp)
+        centre = (row + 0.5) * dp
+        off = mine & (np.abs(z - centre) > 1e-6 * dp)
+        if not off.any():
+            return 0
+        ps.pos[off, 1] = np.maximum(centre[off], 0.5 * dp)
+        row[off] = np.floor(ps.pos[off, 1] / dp)
+        on = mine & ~off
+        idx_off = np.flatnonzero(off)
+        clash = np.zeros(ps.pos.shape[0], dtype=bool)
+        if on.any():
+            key_on = row[on]
+            x_on = ps.pos[on, 0]
+            order = np.lexsort((x_on, key_on))
+            key_on, x_on = key_on[order], x_on[order]
+            for i in idx_off:   # few per step (the particles converted this step)
+                lo = np.searchsorted(key_on, row[i], "left")
+                hi = np.searchsorted(key_on, row[i], "right")
+                if hi > lo and np.min(np.abs(x_on[lo:hi] - ps.pos[i, 0])) < 0.75 * dp:
+                    clash[i] = True
+        # two converted particles on the same slot: keep the first
+        if idx_off.size > 1:
+            order = np.lexsort((ps.pos[idx_off, 0], row[idx_off]))
+            io = idx_off[order]
+            same = (row[io][1:] == row[io][:-1]) & (np.diff(ps.pos[io, 0]) < 0.75 * dp)
+            clash[io[1:][same]] = True
+        return self.remove(model, clash)
+
     def lattice_fill(self, model, surface, n_rows: int, split=None) -> int:
         """Create buffer particles on the row lattice below z_s = surface(x) (vectorised)."""
         ps = model.particles

@@ -7,11 +7,14 @@ Inlet U, every step before the interaction:
 2. buffer particles that left through the outer edge (x < -W, reversed flow) and
    buffer particles above the imposed surface z > h + eta(x, t) are removed
    (``kinematics.eta``);
-3. buffer particles are created on the row lattice z_j = (j + 1/2) dp below the
+3. fluid that entered the zone is put onto the nearest row, or removed where that
+   slot is taken (``BufferZone.snap_to_rows``: with w = 0 nothing else keeps it from
+   sliding past the row particles at less than dp / 2);
+4. buffer particles are created on the row lattice z_j = (j + 1/2) dp below the
    imposed surface (``BufferZone.lattice_fill``): at the left edge where the rows
    moved on (a particle that became fluid leaves a slot there) and in the rows a
    rising surface opens;
-4. velocity u from the kinematics at the particle, w = 0 (the buffer particles stay
+5. velocity u from the kinematics at the particle, w = 0 (the buffer particles stay
    on their rows), density mirrored from the fluid (sph.inlet_density).
 
 InOut U+ adds (Verbrugghe et al. 2019, shallow-water velocity correction):
@@ -61,6 +64,7 @@ class InletU(OpenBoundary):
         mine = z.members(ps, split)
         gone = z.outer_exit(ps, split) | (mine & (ps.pos[:, 1] > surf(ps.pos[:, 0])))
         z.remove(model, gone)
+        z.snap_to_rows(model, split)
         z.lattice_fill(model, surf, self.n_rows, split)
 
     def apply(self, model, t: float, dt_prev: float) -> None:
@@ -154,6 +158,7 @@ class InOutUPlus(InletU):
             z_out = self.depth + self.eta_sph_out
             mine = o.members(ps, self.split)
             o.remove(model, o.outer_exit(ps, self.split) | (mine & (ps.pos[:, 1] > z_out)))
+            o.snap_to_rows(model, self.split)
             o.lattice_fill(model, lambda x: np.full(np.shape(x), z_out), self.n_rows, self.split)
         model.sort()
         self.measure(model, t)

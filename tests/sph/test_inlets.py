@@ -252,6 +252,39 @@ def test_inlet_u_removes_above_and_creates_below():
     assert np.all(ps.vel[bf, 0] == 0.3) and np.all(ps.vel[bf, 1] == 0.0)
 
 
+def test_inlet_u_puts_entering_fluid_on_the_rows_and_never_overlaps():
+    """Fluid entering the Inlet U buffer (reversed flow) lands between two rows: it is put on
+    the nearest row, or removed where that slot is taken, so no two buffer particles are
+    closer than dp / 2 (with w = 0 in the buffer nothing else would separate them)."""
+    dp = 0.05
+    cfg = sph_cfg("u", dp=dp, length=1.0, damping_length=0.2, buffer_width=0.2)
+    m = build_flume(cfg)
+    inlet = make_inlet(m, cfg, StubKinematics(u=0.0, eta=0.0))
+    inlet.apply(m, 0.0, 0.0)
+    ps = m.particles
+    bf = ps.ptype == BUFFER
+    rows = ps.pos[bf, 1]
+    # two fluid particles just inside x0 move into the buffer: one onto a free slot (off the
+    # lattice in x by half a spacing is still the same slot: taken), one far from any
+    fl = np.flatnonzero(ps.ptype == FLUID)
+    a, b = fl[0], fl[1]
+    x_last = ps.pos[bf, 0].max()
+    ps.pos[a] = (x_last + 0.3 * dp, 0.5 * dp + 0.45 * dp)      # above the first row's slot
+    ps.pos[b] = (x_last + 0.6 * dp, 3.5 * dp + 0.2 * dp)       # half a spacing beyond the last column
+    removed0, n0 = inlet.removed, ps.pos.shape[0]
+    ps.pos[[a, b], 0] -= 0.7 * dp                               # into the buffer (x < 0)
+    assert np.all(ps.pos[[a, b], 0] < 0.0)
+    inlet.apply(m, 0.01, 1e-3)
+    ps = m.particles
+    bf = ps.ptype == BUFFER
+    z = ps.pos[bf, 1]
+    np.testing.assert_allclose(z, (np.floor(z / dp) + 0.5) * dp, atol=1e-12)  # all on rows
+    p = ps.pos[bf]
+    d2 = ((p[:, None, :] - p[None, :, :]) ** 2).sum(-1) + np.eye(len(p))
+    assert d2.min() > (0.5 * dp) ** 2
+    assert inlet.removed - removed0 >= 1 and set(np.round(rows / dp - 0.5)) >= set(np.round(z / dp - 0.5))
+
+
 # -- InOut U+ ----------------------------------------------------------------------------
 def test_inout_correction_sign():
     cfg = sph_cfg("inout_u_plus", dp=0.05, length=2.0, damping_length=0.5)
