@@ -80,8 +80,8 @@ def oceanwave3d_case(overrides=()) -> dict:
     sel = (m.x >= 2.0) & (m.x <= 6.0)
     diff = (m.eta - m.target.eta(m.x, m.time))[sel]
     err = float(np.abs(diff).max())
-    return dict(err_rms_over_H_2to6m=float(np.sqrt(np.mean(diff ** 2))) / m.target.height,
-                overrides=list(overrides),nx=m.grid.nx, nz=m.grid.nz, steps=steps, dt=m.dt, t_end=m.time,
+    return dict(overrides=list(overrides), nx=m.grid.nx, nz=m.grid.nz, steps=steps, dt=m.dt, t_end=m.time,
+                err_rms_over_H_2to6m=float(np.sqrt(np.mean(diff ** 2))) / m.target.height,
                 t_over_T=m.time / m.target.period, phase_speed=m.target.c,
                 err_over_H_2to6m=err / m.target.height, wall_s=wall, cpu_s=cpu,
                 point_steps_per_s=m.grid.nx * m.grid.nz * steps / wall,

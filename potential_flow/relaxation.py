@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.integrate import cumulative_trapezoid
 
 
 def gamma_weight(chi: np.ndarray, kind: str = "jacobsen", p: float = 3.5) -> np.ndarray:
@@ -228,8 +229,7 @@ class LocalVariance:
         return np.clip(var / self.var_target, 0.0, 1.0)
 
     def update(self, eta: np.ndarray) -> None:
-        r = self.ratio(eta)
         x = self.x[self.idx]
-        f = np.concatenate([[1.0], r])
+        f = np.concatenate([[1.0], self.ratio(eta)])
         xx = np.concatenate([[x[0] - self.dx], x])
-        self.coordinate = xx[0] + np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(xx))
+        self.coordinate = xx[0] + cumulative_trapezoid(f, xx)
