@@ -28,6 +28,10 @@ class SPHSection(Section):
     verlet_steps: int = option(40, ge=1, doc="Verlet: an Euler step every N steps")
     boundary: str = option("dbc", choices=("dbc", "mdbc"), doc="boundary particles: DBC or modified DBC")
     boundary_layers: int = option(0, ge=0, doc="layers of boundary particles (0 = enough for 2h)")
+    mdbc_corrector: bool = option(False, doc="mDBC: also refresh the boundary density before the "
+                                           "symplectic corrector's interaction (DualSPHysics' "
+                                           "MdbcCorrector, default off there too: the corrector then "
+                                           "uses the density found at t^n, and a step costs ~15 % less)")
     rho0: float = option(1000.0, gt=0.0, units="kg m-3", doc="reference density")
     gamma: float = option(7.0, ge=1.0, doc="Tait exponent")
     gravity: float = option(9.81, ge=0.0, le=100.0, units="m s-2", doc="gravitational acceleration")

@@ -190,7 +190,9 @@ class Symplectic:
         e = ps.extra
         symplectic_predictor(ps.pos, ps.vel, ps.rho, e["pos_pre"], e["vel_pre"], e["rho_pre"], model.ace,
                              model.ar, ps.ptype, dt, bound_rho, rho0)
-        model.compute_forces()          # may re-sort: the *_pre arrays follow
+        # may re-sort: the *_pre arrays follow. mDBC's ghost-node density is refreshed here
+        # only with cfg.mdbc_corrector (DualSPHysics' MdbcCorrector, off by default)
+        model.compute_forces(refresh_boundary=model.cfg.mdbc_corrector)
         e = ps.extra
         symplectic_corrector(ps.pos, ps.vel, ps.rho, e["pos_pre"], e["vel_pre"], e["rho_pre"], model.ace,
                              model.ar, ps.ptype, dt, bound_rho, rho0)

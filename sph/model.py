@@ -188,11 +188,14 @@ class SPHModel:
         return True
 
     # -- physics ----------------------------------------------------------------
-    def compute_forces(self) -> float:
-        """Interaction at the current state; returns the CFL time step."""
+    def compute_forces(self, refresh_boundary: bool = True) -> float:
+        """Interaction at the current state; returns the CFL time step. With
+        ``refresh_boundary`` False the boundary particles keep the density of the last
+        ``boundary.prepare`` (the symplectic corrector without ``mdbc_corrector``)."""
         ps = self.particles
-        self.sort()
-        self.boundary.prepare(self)
+        self.sort()                      # a re-sort permutes rho with the particles
+        if refresh_boundary:
+            self.boundary.prepare(self)
         pressure_nb(ps.rho, self.eos.rho0, self.eos.B, self.eos.gamma, ps.p)
         dtype = np.float32 if self.cfg.float32 else np.float64
         self._work = packed_buffer(self._work, ps.n, dtype)

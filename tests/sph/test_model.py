@@ -269,3 +269,15 @@ def test_sort_and_bookkeeping_kernels_equal_numpy():
     ke, pe = fluid_energy_sums(pos, vel, mass, t, 9.81)
     assert ke == pytest.approx(0.5 * np.sum(mass[fl] * (vel[fl] ** 2).sum(1)), rel=1e-12)
     assert pe == pytest.approx(np.sum(mass[fl] * 9.81 * pos[fl, 1]), rel=1e-12)
+
+
+@pytest.mark.parametrize("corrector,expected", [(False, 1), (True, 2)])
+def test_mdbc_ghost_density_refreshed_per_symplectic_stage_only_when_asked(corrector, expected):
+    """DualSPHysics' MdbcCorrector: off, the corrector reuses the boundary density of
+    t^n (one ghost-node pass per step); on, it is found again at the half step."""
+    m = small_model(boundary="mdbc", integrator="symplectic", mdbc_corrector=corrector)
+    calls = []
+    prepare = m.boundary.prepare
+    m.boundary.prepare = lambda model: (calls.append(model.time), prepare(model))
+    m.step()
+    assert len(calls) == expected
