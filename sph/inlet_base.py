@@ -21,6 +21,7 @@ outer edge at the other end. Per step (``sync``):
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from sph.inlet_density import model_mirrored_density
 from sph.particles import BUFFER, FLUID
@@ -156,7 +157,8 @@ class BufferZone:
         dp = self.dp
         x, z = ps.pos[:, 0], ps.pos[:, 1]
         moving = (ps.ptype == FLUID) | (ps.ptype == BUFFER)
-        near = moving & (x >= self.x_a - dp) & (x < self.x_b + dp) & (z >= 0.0) & (z < n_rows * dp)
+        around = moving & (x >= self.x_a - dp) & (x < self.x_b + dp) & (z >= 0.0)
+        near = around & (z < n_rows * dp)
         xs, zs = x[near], z[near]
         band = np.floor(zs / dp).astype(np.int64)
         mine = self.members(ps, split)[near] & (xs >= self.x_a - 0.5 * dp) & (xs < self.x_b + 0.5 * dp)
@@ -188,6 +190,13 @@ class BufferZone:
                 hit = np.abs(xs[ok] - sl) < 0.75 * dp
                 occ[band[ok][hit], mm[ok][hit]] = True
         new = inside & wet & ~occ
+        if new.any() and around.any():
+            # a particle in the next band can sit just over the row boundary, half a
+            # spacing from a slot centre: a slot is also taken within 0.75 dp in any direction
+            jj, mm = np.nonzero(new)
+            d, _ = cKDTree(ps.pos[around]).query(
+                np.column_stack([slots[jj, mm], zrow[jj]]), distance_upper_bound=0.75 * dp)
+            new[jj[np.isfinite(d)], mm[np.isfinite(d)]] = False
         if not new.any():
             return 0
         jj, mm = np.nonzero(new)

@@ -285,6 +285,32 @@ def test_inlet_u_puts_entering_fluid_on_the_rows_and_never_overlaps():
     assert inlet.removed - removed0 >= 1 and set(np.round(rows / dp - 0.5)) >= set(np.round(z / dp - 0.5))
 
 
+def test_lattice_fill_leaves_a_slot_empty_when_a_particle_of_the_next_row_is_close():
+    """A buffer particle just over a row boundary (band j + 1) sits 0.55 dp above the free
+    slot of row j: the fill counts the slot as taken (0.75 dp in any direction), where a
+    same-row check alone would create a pair 0.55 dp apart."""
+    dp = 0.05
+    cfg = sph_cfg("u", dp=dp, length=1.0, damping_length=0.2, buffer_width=0.2)
+    m = build_flume(cfg)
+    inlet = make_inlet(m, cfg, StubKinematics(u=0.0, eta=0.0))
+    inlet.apply(m, 0.0, 0.0)
+    ps = m.particles
+    bf = np.flatnonzero(ps.ptype == BUFFER)
+    j = 5
+    in_row = bf[np.isclose(ps.pos[bf, 1], (j + 0.5) * dp)]
+    a = in_row[np.argsort(ps.pos[in_row, 0])[1]]           # a slot away from the edges
+    above = bf[np.isclose(ps.pos[bf, 1], (j + 1.5) * dp) & np.isclose(ps.pos[bf, 0], ps.pos[a, 0])]
+    assert above.size == 1
+    slot = ps.pos[a].copy()
+    ps.pos[above[0], 1] = slot[1] + 0.55 * dp
+    m.remove_particles(np.isin(np.arange(ps.n), [a]))
+    n0 = m.particles.count(BUFFER)
+    created = inlet.inlet.lattice_fill(m, inlet.surface(0.0), inlet.n_rows)
+    p = m.particles.pos[m.particles.ptype == BUFFER]
+    assert created == 0 and m.particles.count(BUFFER) == n0
+    assert np.hypot(*(p - slot).T).min() > 0.5 * dp
+
+
 # -- InOut U+ ----------------------------------------------------------------------------
 def test_inout_correction_sign():
     cfg = sph_cfg("inout_u_plus", dp=0.05, length=2.0, damping_length=0.5)
