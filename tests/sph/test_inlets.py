@@ -252,15 +252,21 @@ def test_inlet_u_removes_above_and_creates_below():
     assert np.all(ps.vel[bf, 0] == 0.3) and np.all(ps.vel[bf, 1] == 0.0)
 
 
+def still_inlet_u(dp):
+    """Inlet U on a 1 m flume in still water, its buffer filled once."""
+    cfg = sph_cfg("u", dp=dp, length=1.0, damping_length=0.2, buffer_width=0.2)
+    m = build_flume(cfg)
+    inlet = make_inlet(m, cfg, StubKinematics(u=0.0, eta=0.0))
+    inlet.apply(m, 0.0, 0.0)
+    return m, inlet
+
+
 def test_inlet_u_puts_entering_fluid_on_the_rows_and_never_overlaps():
     """Fluid entering the Inlet U buffer (reversed flow) lands between two rows: it is put on
     the nearest row, or removed where that slot is taken, so no two buffer particles are
     closer than dp / 2 (with w = 0 in the buffer nothing else would separate them)."""
     dp = 0.05
-    cfg = sph_cfg("u", dp=dp, length=1.0, damping_length=0.2, buffer_width=0.2)
-    m = build_flume(cfg)
-    inlet = make_inlet(m, cfg, StubKinematics(u=0.0, eta=0.0))
-    inlet.apply(m, 0.0, 0.0)
+    m, inlet = still_inlet_u(dp)
     ps = m.particles
     bf = ps.ptype == BUFFER
     rows = ps.pos[bf, 1]
@@ -290,10 +296,7 @@ def test_lattice_fill_leaves_a_slot_empty_when_a_particle_of_the_next_row_is_clo
     slot of row j: the fill counts the slot as taken (0.75 dp in any direction), where a
     same-row check alone would create a pair 0.55 dp apart."""
     dp = 0.05
-    cfg = sph_cfg("u", dp=dp, length=1.0, damping_length=0.2, buffer_width=0.2)
-    m = build_flume(cfg)
-    inlet = make_inlet(m, cfg, StubKinematics(u=0.0, eta=0.0))
-    inlet.apply(m, 0.0, 0.0)
+    m, inlet = still_inlet_u(dp)
     ps = m.particles
     bf = np.flatnonzero(ps.ptype == BUFFER)
     j = 5
