@@ -52,6 +52,13 @@ class FarfieldSection(Section):
                                     doc="generation-zone blend: Jacobsen et al. (2012) exponential, "
                                     "the clamped cubic 3s^2 - 2s^3 (OceanWave3D's type 10), or "
                                     "OceanWave3D's mirrored exponential (type 11)")
+    relaxation_steps_per_period: float = option(32.0, ge=0.0,
+                                                doc="relaxation zones: the weights Gamma(x) blend as given at "
+                                                "this many steps per wave period (16 ppw at Courant 0.5); at "
+                                                "another dt each blend uses Gamma^(N dt / T), so what the "
+                                                "zones absorb does not depend on the time step (0: Gamma "
+                                                "per blend at any dt, as OceanWave3D, whose zones stiffen "
+                                                "and reflect more as dt shrinks)")
     absorption_current: str = option("wave", choices=("wave", "uniform"),
                                      doc="relaxation domains: mean current in the absorption zone, the "
                                      "return current of the wave left there (zero mean flux, default) "

@@ -76,7 +76,8 @@ class PotentialFlowModel:
                  breaking_filter: bool = False, breaking_acceleration: float = 0.5,
                  order_sigma: int | None = None, use_numba: bool = True,
                  return_current: str = "ramped", spectral_filter: float = 0.0,
-                 generation_weight: str = "jacobsen", absorption_current: str = "wave"):
+                 generation_weight: str = "jacobsen", absorption_current: str = "wave",
+                 relaxation_steps_per_period: float = 32.0):
         self.grid = grid
         self.target = target
         self.g = float(g if g is not None else target.g)
@@ -122,7 +123,9 @@ class PotentialFlowModel:
         if boundary == "relaxation" and (generation > 0 or absorption > 0):
             self.zones = RelaxationZones(self.x, grid.length, generation, absorption, target,
                                          ramp_periods * target.period, weight=generation_weight,
-                                         absorption_current=absorption_current)
+                                         absorption_current=absorption_current,
+                                         reference_interval=(target.period / relaxation_steps_per_period
+                                                             if relaxation_steps_per_period > 0 else None))
             if return_current == "imposed":
                 self.zones.ramp_current = False
                 if initial == "rest":   # at rest relative to the return current
@@ -171,7 +174,8 @@ class PotentialFlowModel:
                    breaking_acceleration=ff.breaking_acceleration,
                    return_current=ff.return_current, spectral_filter=ff.spectral_filter,
                    generation_weight=ff.generation_weight,
-                   absorption_current=ff.absorption_current)
+                   absorption_current=ff.absorption_current,
+                   relaxation_steps_per_period=ff.relaxation_steps_per_period)
 
     # ------------------------------------------------------------------ dynamics
     def _solve(self, eta, phi_s, t, x0=None):
@@ -234,6 +238,8 @@ class PotentialFlowModel:
         if self._ghist_dt != dt:   # the extrapolation assumes equal steps
             self._ghist, self._ghist_dt, self._glast = [], dt, None
         self._stage, self._gcur, self._ginc = 0, [], []
+        if self.zones is not None:
+            self.zones.use_time_step(dt)
         if self.zones is not None and self.relax_stages:
             hook = lambda ts, ys: self.zones.apply(ts, ys[0], ys[1], refresh=False)  # noqa: E731
         try:

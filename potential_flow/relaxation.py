@@ -12,7 +12,16 @@ Fluids 70, eq. 7) (OceanWave3D's GammaFunctions.f90 type 11 is the mirrored expo
     Gamma(chi) = 1 - (exp(chi^3.5) - 1) / (exp(1) - 1),
 
 chi = 0 at the inner edge of the zone (Gamma = 1: the computed solution) and chi = 1 at
-the boundary (Gamma = 0: the target). Generation zone at x = 0: the target is the
+the boundary (Gamma = 0: the target). Blending at every stage makes the zones stiffer the
+more often they blend: per unit time the state relaxes like Gamma^(blends), so as dt
+shrinks the zone acts more and more like a step at its inner edge and reflects. Measured
+in a flat flume at kh = 1, 16 ppw: |R| = 0.46 / 1.11 / 2.39 % at Courant 0.5 / 0.25 / 0.125,
+and on the Dingemans bar the wave reflected by the absorption zone grew from 2.4 to 10 %
+of the transmitted one from 36 to 144 ppw. So the weights apply as given at a reference
+step tau = T / N (``relaxation_steps_per_period`` N = 32: 16 ppw at Courant 0.5, where
+OceanWave3D's own cases run) and as Gamma^(dt / tau) at a step dt, the discrete form of the
+rate equation dq/dt = ln(Gamma) (q - q_T) / tau; then |R| = 0.46 / 0.52 / 0.55 %
+(N = 0 keeps OceanWave3D's per-blend rule). Generation zone at x = 0: the target is the
 incident wave, ramped in over ``ramp_periods`` by R(t) = (1 - cos(pi t / T_ramp)) / 2
 (then 1; OceanWave3D ramps linearly); absorption zone at x = length: the target is the
 wave-free mean flow of the incident wave, eta = 0 and phi_s = R(t) (p0 - C t + U X(x)), U the
@@ -111,10 +120,15 @@ class RelaxationZones:
 
     def __init__(self, x: np.ndarray, length: float, generation: float, absorption: float,
                  target=None, ramp_time: float = 0.0, absorb_phi: bool = True,
-                 weight: str = "jacobsen", absorption_current: str = "wave"):
+                 weight: str = "jacobsen", absorption_current: str = "wave",
+                 reference_interval: float | None = None):
         """``weight``: the generation-zone weight kind of :func:`gamma_weight` (the
         absorption zone always uses Jacobsen's; OceanWave3D's steeper weight there made
-        the OceanWave3D-like flume unstable)."""
+        the OceanWave3D-like flume unstable). ``reference_interval`` tau: the weights
+        apply as given when the model steps by tau; at a step dt each blend uses
+        Gamma^(dt / tau) (:meth:`use_time_step`), the discrete form of the relaxation
+        rate dq/dt = ln(Gamma) (q - q_T) / tau, so the zones absorb the same at any dt.
+        None: Gamma per blend whatever dt (OceanWave3D)."""
         self.x = np.asarray(x, float)
         self.gen_mask = (self.x < generation) if generation > 0 else np.zeros(x.size, bool)
         self.abs_mask = (self.x > length - absorption) if absorption > 0 else np.zeros(x.size, bool)
@@ -127,6 +141,9 @@ class RelaxationZones:
             xa = length - absorption
             self.gamma_abs[self.abs_mask] = gamma_weight((self.x[self.abs_mask] - xa) / absorption,
                                                          "jacobsen")
+        self._gamma_gen0, self._gamma_abs0 = self.gamma_gen.copy(), self.gamma_abs.copy()
+        self.reference_interval = reference_interval
+        self._dt = None
         self.target = target
         self.ramp_time = ramp_time
         self._xg = self.x[self.gen_mask]
@@ -150,6 +167,16 @@ class RelaxationZones:
         self._variance = None
         if absorption_current == "wave" and self._U != 0.0 and self.abs_mask.any():
             self._variance = LocalVariance(self.x, self.abs_mask, target)
+
+    def use_time_step(self, dt: float) -> None:
+        """Scale the weights to the step dt: Gamma_dt = Gamma^(dt / tau) (no-op without a
+        reference interval or when dt is unchanged)."""
+        if self.reference_interval is None or dt == self._dt:
+            return
+        a = float(dt) / self.reference_interval
+        self.gamma_gen = self._gamma_gen0 ** a
+        self.gamma_abs = self._gamma_abs0 ** a
+        self._dt = dt
 
     def mean_potential(self, x, t):
         """The wave-free mean-flow potential U x + p0 - C t of the target."""

@@ -70,22 +70,21 @@ def test_dingemans_upwave_and_crest_gauges(ratios):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 1st-harmonic ratios 0.95 (gauge 3), 1.154 and 1.138 "
-                   "(gauges 5, 6, lee side) and 2nd 1.159 (gauge 6) at 36 ppw, Cr = 0.5, nz = 9. "
-                   "nz = 17 or sine clustering: no change; order 8: 1.150/1.131; Cr = 0.25: "
-                   "1.143/1.108; 72 ppw: 1.129/1.089 (slow convergence). At gauge 4 the model matches "
-                   "harmonics 1-4 (18.7/12.9/11.7/5.2 mm vs 18.6/12.6/11.6/5.7); at gauge 5 it lacks "
-                   "the 3rd and 4th (6.9, 1.2 mm vs 8.6, 3.0), which at 36 ppw of the incident wave "
-                   "have ~7 and ~4 points per local wavelength, so the 1st keeps too much energy. "
-                   "SG smoothing lowers the 2nd harmonic, not the 1st. The data are not stationary "
-                   "either: 1st harmonic at gauge 5 is 13.4-13.6 mm in 25-35 s, 12.0 mm after 40 s "
-                   "(the model's is 13.7-14.2 mm throughout). Energy budget (free-wave flux "
+@pytest.mark.xfail(strict=True, reason="the converged model misses gauges 3, 5 and 6: 1st-harmonic "
+                   "ratios 0.949 (gauge 3), 1.164 and 1.134 (gauges 5, 6, lee side), 2nd 1.163 (gauge 6) "
+                   "at 36 ppw, Cr = 0.5, nz = 9; 72 ppw: 0.949, 1.150, 1.115 (2nd 1.115); 144 ppw: "
+                   "0.949, 1.150, 1.114 (2nd 1.112); Cr = 0.25 changes nothing (the relaxation zones "
+                   "scale their weights to dt; with OceanWave3D's per-blend weights 144 ppw gave 1.185 "
+                   "and 1.251 at Cr 0.5 / 0.25, as the absorption zone reflected 5-10 %). nz = 17, sine "
+                   "clustering and order 8 change nothing either. Energy budget (free-wave flux "
                    "sum_n g a_n^2 c_g(n omega) / 2 over harmonics 1-5, last 10 T, depth 0.8 m at gauges "
                    "1, 2, 6): the measured flux at gauge 6 is 71 % of that at gauge 1 and 79 % of the "
-                   "model's, while the model keeps 93 %. Before the bar (gauge 2), data and model agree "
-                   "within 2 %. So the flume lost about a fifth of the wave's energy over the bar and the "
-                   "inviscid model cannot. sqrt(0.93 / 0.71) = 1.14 is the lee-side excess measured "
-                   "(1.14-1.16 at gauge 6). nz = 17 with 72 ppw: 1.129/1.089, as with nz = 9.")
+                   "model's, while the model keeps 93 %; before the bar (gauge 2) data and model agree "
+                   "within 2 %. The flume lost about a fifth of the wave's energy over the bar and the "
+                   "inviscid model cannot: sqrt(0.93 / 0.71) = 1.14 is the lee-side excess. The data "
+                   "are not stationary either (1st harmonic at gauge 5: 13.7-14.0 mm at 27-33 s, "
+                   "12.0 mm after 44 s; gauges 1 and 2 drift +7 / -5 % after 45 s, a reflected wave "
+                   "arriving).")
 def test_dingemans_all_gauges_spec(ratios):
     assert np.all(np.abs(ratios[:, 0] - 1) < 0.05)
     assert np.all(np.abs(ratios[:, 1] - 1) < 0.15)

@@ -150,3 +150,47 @@ def test_local_variance_ratio_follows_the_remaining_wave():
     lv.update(eta)   # X(x) grows more slowly than x where the wave has decayed
     dX = np.diff(lv.coordinate) / np.diff(xz)
     assert np.all(dX <= 1.0 + 1e-12) and dX[-1] < dX[0]
+
+
+def _absorption_reflection(courant: float, steps_per_period: float, periods: int = 24) -> tuple[float, float]:
+    """|R / I| of the first harmonic in a flat relaxation flume (kh = 1, H/L = 1.6e-3, 16 ppw,
+    a 1.5 L generation zone and a 2 L absorption zone), fitted over the last 6 periods on
+    the interior [1.75 L, 3.75 L]; and |I| over the target amplitude."""
+    from coupler.scene import scene_from_dict
+    L = 2 * np.pi
+    scene = scene_from_dict({
+        "run": {"duration": periods * 3.0},
+        "wave": {"theory": "airy", "height": 0.01, "wavelength": L, "depth": 1.0},
+        "farfield": {"boundary": "relaxation", "points_per_wavelength": 16, "courant": courant,
+                     "length": 6 * L, "generation_zone": 1.5 * L, "absorption_zone": 2 * L,
+                     "relaxation_steps_per_period": steps_per_period}})
+    m = PotentialFlowModel.from_scene(scene)
+    T = m.target.period
+    n = int(round(T / m.dt))
+    m.dt = T / n
+    ts, E = [], []
+    for i in range(periods * n):
+        m.time_step()
+        if i >= (periods - 6) * n:
+            ts.append(m.time)
+            E.append(m.eta.copy())
+    ts, E = np.array(ts), np.array(E)
+    om = 2 * np.pi / T
+    c = np.linalg.lstsq(np.column_stack([np.ones_like(ts), np.cos(om * ts), np.sin(om * ts)]), E, rcond=None)[0]
+    Z = c[1] + 1j * c[2]
+    s = (m.x > 1.75 * L) & (m.x < 3.75 * L)
+    M = np.column_stack([np.exp(1j * m.target.k * m.x[s]), np.exp(-1j * m.target.k * m.x[s])])
+    (I, R), *_ = np.linalg.lstsq(M, Z[s], rcond=None)
+    return abs(R / I), abs(I) / (0.5 * m.target.height)
+
+
+def test_absorption_zone_does_not_stiffen_as_the_time_step_shrinks():
+    """An ideal absorber reflects nothing at any dt. Blending with Gamma(x) at every stage
+    makes the zone stiffer the more often it blends: measured |R| 0.46 / 1.11 / 2.39 % at
+    Cr 0.5 / 0.25 / 0.125 with ``relaxation_steps_per_period = 0`` (OceanWave3D's rule).
+    With the weights scaled to the step (Gamma^(32 dt / T)): 0.46 / 0.52 / 0.55 %."""
+    r_half, a_half = _absorption_reflection(0.5, 32.0)
+    r_fine, a_fine = _absorption_reflection(0.125, 32.0)
+    assert r_half < 0.01 and r_fine < 0.01
+    assert abs(r_fine - r_half) < 0.002
+    assert abs(a_half - 1) < 0.01 and abs(a_fine - 1) < 0.01
