@@ -93,7 +93,8 @@ def compare(dirs: dict[str, Path]) -> list[dict]:
             _, af, pf = harmonic_fit(t[m], ef[m], wave.omega, 3)
             row.update(target_phase_offset_deg=float(np.degrees(delta)),
                        amplitude_ratio=float(af[0] / aa[0]), phase_diff_deg=phase_difference_deg(pf[0], pa[0]),
-                       max_diff_over_H=float(np.max(np.abs(ef[m] - ea_shift[m])) / wave.height))
+                       max_diff_over_H=float(np.max(np.abs(ef[m] - ea_shift[m])) / wave.height),
+                       rms_diff_over_H=float(np.sqrt(np.mean((ef[m] - ea_shift[m]) ** 2)) / wave.height))
         rows.append(row)
     return rows
 
@@ -140,7 +141,8 @@ def report(rows, args, walls, dirs) -> int:
     frame = getattr(args, "analytic_frame", "zero_current")
     print(f"\nfar-field source against analytic source ({frame}), dp {args.dp}, {args.duration} s, inlet {args.inlet}")
     print_table(rows, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("target_phase_offset_deg", "{:.1f}"),
-                       ("amplitude_ratio", "{:.4f}"), ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}")])
+                       ("amplitude_ratio", "{:.4f}"), ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}"),
+                       ("rms_diff_over_H", "{:.4f}")])
     ok = all(abs(r.get("amplitude_ratio", np.nan) - 1) <= 0.02 and r.get("max_diff_over_H", np.nan) <= 0.02
              for r in rows if r["window_s"] > 0)
     print(f"within 2 %: {ok}; SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
