@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .stencils import derivative_matrix, x_boundary_order
+from .stencils import derivative_matrix, stencil_weights, x_boundary_order
 
 CLUSTERINGS = ("cosine", "sine", "uniform")
 
@@ -100,6 +100,16 @@ class SigmaGrid:
     def dx(self) -> float:
         return self.length / self.nx if self.periodic else self.length / (self.nx - 1)
 
+    def x_stencil_weights(self, order: int, deriv: int):
+        """(indices, weights) of the order-``order`` x-stencils on this grid, closed at
+        non-periodic ends with ``x_boundary_order`` (every x-derivative of the model uses
+        these)."""
+        return stencil_weights(self.x, order, deriv, self.periodic, self.length, x_boundary_order(order))
+
+    def x_derivative_matrix(self, order: int, deriv: int):
+        """Sparse x-derivative matrix of :meth:`x_stencil_weights`."""
+        return derivative_matrix(self.x, order, deriv, self.periodic, self.length, x_boundary_order(order))
+
     def depth_derivatives(self, order: int | None = None):
         """(h_x, h_xx) by the same finite differences as the solver uses.
 
@@ -107,10 +117,7 @@ class SigmaGrid:
         which is what OceanWave3D does as well (it differentiates h numerically).
         """
         p = order or self.order
-        bo = x_boundary_order(p)
-        Dx = derivative_matrix(self.x, p, 1, self.periodic, self.length, bo)
-        Dxx = derivative_matrix(self.x, p, 2, self.periodic, self.length, bo)
-        return Dx @ self.h, Dxx @ self.h
+        return self.x_derivative_matrix(p, 1) @ self.h, self.x_derivative_matrix(p, 2) @ self.h
 
     def z_nodes(self, eta: np.ndarray) -> np.ndarray:
         """Physical z (above still water) of every node for the surface eta, shape (nx, nz)."""

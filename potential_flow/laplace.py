@@ -42,7 +42,7 @@ import scipy.sparse.linalg as spla
 from scipy.linalg import solve_triangular
 
 from .grid import SigmaGrid
-from .stencils import derivative_matrix, stencil_weights, x_boundary_order
+from .stencils import derivative_matrix, stencil_weights
 
 try:
     from ._gmres_numba import assemble_from_stencils as _assemble
@@ -102,8 +102,7 @@ class FixedPatternOperator:
 
     def __init__(self, grid: SigmaGrid, order_x: int, order_sigma: int, walls: bool = True):
         nx, nz = grid.shape
-        ix, wx = stencil_weights(grid.x, order_x, 2, grid.periodic, grid.length,
-                                 x_boundary_order(order_x))
+        ix, wx = grid.x_stencil_weights(order_x, 2)
         iz, wz = stencil_weights(grid.sigma, order_sigma, 2)
         sx, sz = ix.shape[1], iz.shape[1]
         selfx = (ix == np.arange(nx)[:, None]).astype(float)      # (nx, sx)

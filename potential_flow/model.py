@@ -25,7 +25,7 @@ from .grid import SigmaGrid
 from .kinematics import interpolate, node_velocities
 from .laplace import LaplaceSolver
 from .relaxation import RelaxationZones
-from .stencils import derivative_matrix, lagrange_weights, stencil_weights, x_boundary_order
+from .stencils import lagrange_weights
 from .timestepping import RK4, rk_step
 from .waves import TargetWave, scene_wave
 
@@ -48,8 +48,7 @@ class _StencilDerivative:
             except ImportError:
                 stencil_apply = None
             if stencil_apply is not None:
-                idx, w = stencil_weights(grid.x, order, deriv, grid.periodic, grid.length,
-                                         x_boundary_order(order))
+                idx, w = grid.x_stencil_weights(order, deriv)
                 self._idx = np.ascontiguousarray(idx, np.int64)
                 self._w = np.ascontiguousarray(w[deriv])
                 self._kernel = stencil_apply
@@ -103,9 +102,8 @@ class PotentialFlowModel:
             self._dx = lambda f: sp_.diff(f, 1)
             self._dxx = lambda f: sp_.diff(f, 2)
         else:
-            bo = x_boundary_order(order)
-            Dx = derivative_matrix(grid.x, order, 1, periodic, grid.length, bo)
-            Dxx = derivative_matrix(grid.x, order, 2, periodic, grid.length, bo)
+            Dx = grid.x_derivative_matrix(order, 1)
+            Dxx = grid.x_derivative_matrix(order, 2)
             self._dx = _StencilDerivative(grid, order, 1, Dx, use_numba)
             self._dxx = _StencilDerivative(grid, order, 2, Dxx, use_numba)
         c_lin = linear_phase_speed(self.g, target.k, target.depth)
