@@ -11,7 +11,6 @@ axis can be inserted as axis 1 later.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
