@@ -35,7 +35,13 @@ REFERENCE = ROOT / "configs" / "stokes2_intermediate.toml"
 COUPLED = ROOT / "configs" / "coupled_stokes2.toml"
 
 
-def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current") -> dict[str, dict]:
+CONTROL_CFL_FACTOR = 1.0005
+
+
+def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current",
+           control: bool = False) -> dict[str, dict]:
+    """The analytic and far-field scenes; with ``control`` also the analytic scene with its
+    CFL number x 1.0005 (the SPH noise floor of the comparison: same physics, other steps)."""
     ref = tomllib.loads(REFERENCE.read_text())
     ref["run"].update(duration=duration, progress=False)
     ref["sph"].update(dp=dp, inlet=inlet)
@@ -46,7 +52,12 @@ def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current") 
     ff["coupling"] = {**coupled["coupling"], "transport": "inprocess"}
     if frame != "zero_current":
         ref["sph"]["analytic_frame"] = frame
-    return {"analytic": ref, "farfield": ff}
+    out = {"analytic": ref, "farfield": ff}
+    if control:
+        ctl = {k: dict(v) for k, v in ref.items()}
+        ctl["sph"]["cfl"] = ctl["sph"].get("cfl", 0.2) * CONTROL_CFL_FACTOR
+        out["control"] = ctl
+    return out
 
 
 def compare(dirs: dict[str, Path]) -> list[dict]:
@@ -108,6 +119,9 @@ def main(argv=None) -> int:
                     help="frame of the analytic source: raschii's (the paper's) or the closed flume's, "
                          "which the far field carries")
     ap.add_argument("--keep", type=Path, default=None, help="keep the run folders here")
+    ap.add_argument("--control", action="store_true",
+                    help="also run the analytic scene with its CFL number x 1.0005 and compare it with "
+                         "the analytic run the same way: the noise floor of the metric")
     ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
                     help="only compare DIR/analytic and DIR/farfield of an earlier --keep run")
     args = ap.parse_args(argv)
@@ -119,10 +133,17 @@ def main(argv=None) -> int:
             print(f"--compare {args.compare}: not a kept run (missing {', '.join(missing)})", file=sys.stderr)
             return 2
         walls = {k: json.loads((d / "run_info.json").read_text())["wall_time_s"] for k, d in dirs.items()}
+        # the header states the kept runs' settings, not this call's defaults
+        import xarray as xr
+
+        with xr.open_dataset(dirs["analytic"] / "sph_gauges.nc", engine="h5netcdf") as ds:
+            kept = json.loads(ds.attrs["scene"])
+        args.dp, args.duration, args.inlet = kept["sph"]["dp"], kept["run"]["duration"], kept["sph"]["inlet"]
+        args.analytic_frame = kept["sph"].get("analytic_frame", "zero_current")
         return report(compare(dirs), args, walls, dirs)
     base = args.keep or Path(tempfile.mkdtemp(prefix="wc_source_"))
     dirs, walls = {}, {}
-    for name, data in scenes(args.dp, args.duration, args.inlet, args.analytic_frame).items():
+    for name, data in scenes(args.dp, args.duration, args.inlet, args.analytic_frame, args.control).items():
         out = base / name
         path = base / f"{name}.toml"
         if (out / "run_info.json").is_file() and path.is_file() and path.read_text() == dump_toml(data):
@@ -134,10 +155,13 @@ def main(argv=None) -> int:
                 return 1
         dirs[name] = out
         walls[name] = json.loads((out / "run_info.json").read_text())["wall_time_s"]
-    return report(compare(dirs), args, walls, dirs)
+    control = None
+    if "control" in dirs:
+        control = compare({"analytic": dirs["analytic"], "farfield": dirs.pop("control")})
+    return report(compare(dirs), args, walls, dirs, control)
 
 
-def report(rows, args, walls, dirs) -> int:
+def report(rows, args, walls, dirs, control=None) -> int:
     frame = getattr(args, "analytic_frame", "zero_current")
     print(f"\nfar-field source against analytic source ({frame}), dp {args.dp}, {args.duration} s, inlet {args.inlet}")
     print_table(rows, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("target_phase_offset_deg", "{:.1f}"),
@@ -146,8 +170,14 @@ def report(rows, args, walls, dirs) -> int:
     ok = all(abs(r.get("amplitude_ratio", np.nan) - 1) <= 0.02 and r.get("max_diff_over_H", np.nan) <= 0.02
              for r in rows if r["window_s"] > 0)
     print(f"within 2 %: {ok}; SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
+    if control is not None:
+        print(f"\nnoise floor: the analytic run against itself with the CFL number x {CONTROL_CFL_FACTOR}")
+        print_table(control, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("amplitude_ratio", "{:.4f}"),
+                              ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}"),
+                              ("rms_diff_over_H", "{:.4f}")])
     path = write_json("source_equivalence", {"analytic_frame": frame, "dp": args.dp, "duration": args.duration, "inlet": args.inlet,
                                              "rows": rows, "within_2_percent": ok, "wall_s": walls,
+                                             "noise_floor_rows": control,
                                              "runs": {k: str(v) for k, v in dirs.items()}})
     print(f"wrote {path}")
     return 0
