@@ -238,8 +238,8 @@ class PotentialFlowModel:
         self._stage, self._gcur, self._ginc = 0, [], []
         if self.zones is not None:
             self.zones.use_time_step(dt)
-        if self.zones is not None and self.relax_stages:
-            hook = lambda ts, ys: self.zones.apply(ts, ys[0], ys[1], refresh=False)  # noqa: E731
+            if self.relax_stages:
+                hook = lambda ts, ys: self.zones.apply(ts, ys[0], ys[1], refresh=False)  # noqa: E731
         try:
             eta, phi_s = rk_step(self._rhs, t0, (self.eta, self.phi_s), dt, RK4, stage_hook=hook)
         finally:

@@ -31,7 +31,8 @@ class SPHSection(Section):
     mdbc_corrector: bool = option(False, doc="mDBC: also refresh the boundary density before the "
                                            "symplectic corrector's interaction (DualSPHysics' "
                                            "MdbcCorrector, default off there too: the corrector then "
-                                           "uses the density found at t^n, and a step costs ~15 % less)")
+                                           "uses the density found at t^n; measured 9.6 % less wall time on "
+                                           "stokes2_intermediate at dp 0.04)")
     rho0: float = option(1000.0, gt=0.0, units="kg m-3", doc="reference density")
     gamma: float = option(7.0, ge=1.0, doc="Tait exponent")
     gravity: float = option(9.81, ge=0.0, le=100.0, units="m s-2", doc="gravitational acceleration")

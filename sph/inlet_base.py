@@ -123,32 +123,25 @@ class BufferZone:
         if not mine.any():
             return 0
         z = ps.pos[:, 1]
-        row = np.floor(z / dp)
-        centre = (row + 0.5) * dp
+        centre = (np.floor(z / dp) + 0.5) * dp
         off = mine & (np.abs(z - centre) > 1e-6 * dp)
         if not off.any():
             return 0
         ps.pos[off, 1] = np.maximum(centre[off], 0.5 * dp)
-        row[off] = np.floor(ps.pos[off, 1] / dp)
+        # on rows a dp apart, "same row and within 0.75 dp in x" is "within 0.75 dp"
         on = mine & ~off
         idx_off = np.flatnonzero(off)
         clash = np.zeros(ps.pos.shape[0], dtype=bool)
         if on.any():
-            key_on = row[on]
-            x_on = ps.pos[on, 0]
-            order = np.lexsort((x_on, key_on))
-            key_on, x_on = key_on[order], x_on[order]
-            for i in idx_off:   # few per step (the particles converted this step)
-                lo = np.searchsorted(key_on, row[i], "left")
-                hi = np.searchsorted(key_on, row[i], "right")
-                if hi > lo and np.min(np.abs(x_on[lo:hi] - ps.pos[i, 0])) < 0.75 * dp:
-                    clash[i] = True
-        # two converted particles on the same slot: keep the first
+            d, _ = cKDTree(ps.pos[on]).query(ps.pos[idx_off], distance_upper_bound=0.75 * dp)
+            clash[idx_off[np.isfinite(d)]] = True
+        # two converted particles on the same slot: keep the one with the smaller x
         if idx_off.size > 1:
-            order = np.lexsort((ps.pos[idx_off, 0], row[idx_off]))
-            io = idx_off[order]
-            same = (row[io][1:] == row[io][:-1]) & (np.diff(ps.pos[io, 0]) < 0.75 * dp)
-            clash[io[1:][same]] = True
+            pairs = cKDTree(ps.pos[idx_off]).query_pairs(0.75 * dp, output_type="ndarray")
+            if pairs.size:
+                a, b = idx_off[pairs[:, 0]], idx_off[pairs[:, 1]]
+                xa, xb = ps.pos[a, 0], ps.pos[b, 0]
+                clash[np.where((xb > xa) | ((xb == xa) & (b > a)), b, a)] = True
         return self.remove(model, clash)
 
     def lattice_fill(self, model, surface, n_rows: int, split=None) -> int:
