@@ -63,7 +63,7 @@ def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current",
 def compare(dirs: dict[str, Path]) -> list[dict]:
     import xarray as xr
 
-    from coupler.analysis import harmonic_fit, phase_difference_deg, window_whole_periods
+    from coupler.analysis import harmonic_fit, phase_difference_deg, running_period_mean, window_whole_periods
     from coupler.report import _scene_of, _wave_from_scene, developed_start, group_velocity
 
     data = {}
@@ -106,6 +106,16 @@ def compare(dirs: dict[str, Path]) -> list[dict]:
                        amplitude_ratio=float(af[0] / aa[0]), phase_diff_deg=phase_difference_deg(pf[0], pa[0]),
                        max_diff_over_H=float(np.max(np.abs(ef[m] - ea_shift[m])) / wave.height),
                        rms_diff_over_H=float(np.sqrt(np.mean((ef[m] - ea_shift[m]) ** 2)) / wave.height))
+            # the same difference split at half the wave frequency: the low-frequency part
+            # (mean level, the tanks' seiches, start-up set-down) and the wave band
+            low_a, low_f = running_period_mean(t, ea_shift, wave.period), running_period_mean(t, ef, wave.period)
+            mb = m & np.isfinite(low_a) & np.isfinite(low_f)
+            d_low = (low_f - low_a)[mb]
+            d_band = ((ef - low_f) - (ea_shift - low_a))[mb]
+            row.update(mean_diff_over_H=float(np.mean(ef[m] - ea_shift[m]) / wave.height),
+                       low_freq_max_over_H=float(np.max(np.abs(d_low)) / wave.height),
+                       wave_band_max_over_H=float(np.max(np.abs(d_band)) / wave.height),
+                       wave_band_rms_over_H=float(np.sqrt(np.mean(d_band ** 2)) / wave.height))
         rows.append(row)
     return rows
 
@@ -167,16 +177,26 @@ def report(rows, args, walls, dirs, control=None) -> int:
     print_table(rows, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("target_phase_offset_deg", "{:.1f}"),
                        ("amplitude_ratio", "{:.4f}"), ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}"),
                        ("rms_diff_over_H", "{:.4f}")])
+    print("split at half the wave frequency (running one-period mean): mean-level and low-frequency "
+          "difference, and what is left in the wave band")
+    print_table(rows, [("x", "{:.3f}"), ("mean_diff_over_H", "{:+.4f}"), ("low_freq_max_over_H", "{:.4f}"),
+                       ("wave_band_max_over_H", "{:.4f}"), ("wave_band_rms_over_H", "{:.4f}")])
+    developed = [r for r in rows if r["window_s"] > 0]
     ok = all(abs(r.get("amplitude_ratio", np.nan) - 1) <= 0.02 and r.get("max_diff_over_H", np.nan) <= 0.02
-             for r in rows if r["window_s"] > 0)
-    print(f"within 2 %: {ok}; SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
+             for r in developed)
+    ok_harmonic = all(abs(r.get("amplitude_ratio", np.nan) - 1) <= 0.02 for r in developed)
+    ok_band = all(r.get("wave_band_max_over_H", np.nan) <= 0.02 for r in developed)
+    print(f"within 2 %: series {ok}, first harmonic {ok_harmonic}, wave band {ok_band}; "
+          f"SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
     if control is not None:
         print(f"\nnoise floor: the analytic run against itself with the CFL number x {CONTROL_CFL_FACTOR}")
         print_table(control, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("amplitude_ratio", "{:.4f}"),
                               ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}"),
                               ("rms_diff_over_H", "{:.4f}")])
     path = write_json("source_equivalence", {"analytic_frame": frame, "dp": args.dp, "duration": args.duration, "inlet": args.inlet,
-                                             "rows": rows, "within_2_percent": ok, "wall_s": walls,
+                                             "rows": rows, "within_2_percent": ok,
+                                             "first_harmonic_within_2_percent": ok_harmonic,
+                                             "wave_band_within_2_percent": ok_band, "wall_s": walls,
                                              "noise_floor_rows": control,
                                              "runs": {k: str(v) for k, v in dirs.items()}})
     print(f"wrote {path}")

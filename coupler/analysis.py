@@ -54,6 +54,33 @@ def gauge_errors(t, eta, eta_target, omega: float, period: float, t_start: float
     return float(a_mod[0] / a_tar[0] - 1.0), phase_difference_deg(p_mod[0], p_tar[0])
 
 
+def running_period_mean(t, y, period: float) -> np.ndarray:
+    """Centred running mean of y over one period T on a uniform time axis (NaN where the
+    window does not fit).
+
+    It splits a gauge record into a low-frequency part (mean level, seiches, set-down) and
+    the wave band y - mean_T(y): every harmonic of T has a zero mean over a period and is
+    removed from the running mean exactly (the trapezoid rule over a whole period of n
+    samples is exact for them), while a slow oscillation of period T_l passes with the gain
+    sin(pi T / T_l) / (n tan(pi dt / T_l)), sinc(T / T_l) as dt -> 0 (0.94 at T_l = 5 T).
+    """
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
+    dt = float(np.median(np.diff(t)))
+    n = int(round(period / dt))
+    if n < 2 or abs(n * dt - period) > 1e-6 * period:
+        raise ValueError(f"running_period_mean: the period {period} s is not a whole number of "
+                         f"samples of {dt} s")
+    # a window of n + 1 samples with half weights at both ends spans exactly one period
+    w = np.ones(n + 1)
+    w[0] = w[-1] = 0.5
+    w /= n
+    out = np.full_like(y, np.nan)
+    if y.size > n:
+        out[n // 2: y.size - (n - n // 2)] = np.convolve(y, w, mode="valid")
+    return out
+
+
 def separate_incident_reflected(x, Z, k: float):
     """Incident and reflected complex amplitudes from first-harmonic amplitudes at gauges.
 

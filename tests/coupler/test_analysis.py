@@ -62,3 +62,24 @@ def test_incident_and_reflected_waves_separated_from_gauges():
     assert abs(I) == pytest.approx(0.04, rel=1e-9) and abs(R / I) == pytest.approx(0.1, rel=1e-9)
     with pytest.raises(ValueError, match="cannot separate"):
         separate_incident_reflected([1.0, 1.0 + np.pi / k], Z[:2], k)
+
+
+def test_running_period_mean_removes_every_harmonic_and_keeps_a_slow_wave():
+    """Harmonics 1..4 of T average out over one period exactly; a slow cosine of period T_l
+    comes back scaled by the trapezoid rule's closed-form gain over n = T / dt intervals,
+    sin(pi T / T_l) / (n tan(pi dt / T_l)) (-> sinc(T / T_l) as dt -> 0)."""
+    from coupler.analysis import running_period_mean
+
+    T, dt, Tl = 2.0, 0.05, 10.0
+    t = np.arange(0.0, 40.0 + dt / 2, dt)
+    waves = sum(0.01 / n * np.cos(n * 2 * np.pi * t / T - 0.3 * n) for n in range(1, 5))
+    slow = 0.002 * np.cos(2 * np.pi * t / Tl)
+    m = running_period_mean(t, waves + slow + 0.001, T)
+    ok = np.isfinite(m)
+    assert ok.sum() == t.size - 40 and not ok[:20].any() and not ok[-20:].any()
+    n = round(T / dt)
+    gain = np.sin(np.pi * T / Tl) / (n * np.tan(np.pi * dt / Tl))
+    assert abs(gain - np.sinc(T / Tl)) < 1e-3
+    np.testing.assert_allclose(m[ok], gain * slow[ok] + 0.001, atol=1e-12)
+    with pytest.raises(ValueError, match="whole number"):
+        running_period_mean(t, waves, 2.01)
