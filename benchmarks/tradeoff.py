@@ -87,7 +87,7 @@ def collect_row(out: Path) -> dict:
     farfield = "none" if not ff else f"{ff['order']}:{ff['points_per_wavelength']:g}"
     duration = scene["run"]["duration"]
     return {"settings": {"H/dp": round(wave["height"] / sph["dp"], 3), "dp": sph["dp"], "coefh": sph["coefh"],
-                         "boundary": sph["boundary"], "integrator": sph["integrator"], "inlet": sph["inlet"],
+                         "coefsound": sph.get("coefsound", 20.0), "boundary": sph["boundary"], "integrator": sph["integrator"], "inlet": sph["inlet"],
                          "viscosity": (f"alpha {sph['alpha']:g}" if sph.get("viscosity", "artificial") == "artificial"
                                        else f"laminar {sph.get('nu', 1e-6):g}"),
                          "farfield": farfield},
@@ -153,6 +153,7 @@ def main(argv=None) -> int:
         out = tmp / name
         r = run_cli(["run", str(write_scene(data, tmp / f"{name}.toml")), "--out", str(out), "--quiet"])
         row = {"settings": {"H/dp": hdp, "dp": data["sph"]["dp"], "coefh": coefh,
+                            "coefsound": data["sph"].get("coefsound", 20.0),
                             "boundary": data["sph"].get("boundary", "dbc"),
                             "integrator": data["sph"].get("integrator", "symplectic"), "inlet": inlet, "farfield": ff},
                "rc": r["rc"], "wall_s": r["wall_s"]}
@@ -175,7 +176,8 @@ def main(argv=None) -> int:
 def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None = None) -> int:
     table = [{**r["settings"], **r["errors"], "wall_per_sim_s": r["wall_per_sim_s"], "rc": r["rc"]} for r in rows]
     print(f"\nspeed-accuracy trade, {what}")
-    print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("boundary", "{}"), ("viscosity", "{}"),
+    print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("coefsound", "{:g}"), ("boundary", "{}"),
+                        ("viscosity", "{}"),
                         ("integrator", "{}"), ("farfield", "{}"),
                         ("amplitude", "{:.3f}"), ("phase", "{:.1f}"), ("drift", "{:.3f}"),
                         ("wall_per_sim_s", "{:.1f}"), ("rc", "{}")])
