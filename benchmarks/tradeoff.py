@@ -93,7 +93,7 @@ def collect_row(out: Path) -> dict:
                          "farfield": farfield},
             "rc": 0, "wall_s": info["wall_time_s"], "duration": duration, "run": str(out),
             "errors": measure(out), "wall_per_sim_s": info["wall_time_s"] / duration,
-            "particles": info["particles"]}
+            "particles": info["particles"], "threads": info.get("threads")}
 
 
 def pareto_plot(rows: list[dict], path: Path) -> None:
@@ -174,13 +174,14 @@ def main(argv=None) -> int:
 
 
 def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None = None) -> int:
-    table = [{**r["settings"], **r["errors"], "wall_per_sim_s": r["wall_per_sim_s"], "rc": r["rc"]} for r in rows]
+    table = [{**r["settings"], **r["errors"], "wall_per_sim_s": r["wall_per_sim_s"], "threads": r.get("threads"),
+              "rc": r["rc"]} for r in rows]
     print(f"\nspeed-accuracy trade, {what}")
     print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("coefsound", "{:g}"), ("boundary", "{}"),
                         ("viscosity", "{}"),
                         ("integrator", "{}"), ("farfield", "{}"),
                         ("amplitude", "{:.3f}"), ("phase", "{:.1f}"), ("drift", "{:.3f}"),
-                        ("wall_per_sim_s", "{:.1f}"), ("rc", "{}")])
+                        ("wall_per_sim_s", "{:.1f}"), ("threads", "{}"), ("rc", "{}")])
     path = write_json("tradeoff", {"duration": duration, "rows": rows})
     ok = [r for r in rows if r["rc"] == 0]
     if ok:

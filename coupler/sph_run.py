@@ -132,8 +132,17 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
             write_drift_file(scene, out)
         info = {"particles": int(model.particles.n), "steps": int(sim.steps), "wall_time_s": sim.wall_time,
                 "particle_steps_per_s": driver.particle_steps / sim.wall_time if sim.wall_time else None,
-                "excluded": int(model.excluded), "scene_sha256": scene.hash}
+                "excluded": int(model.excluded), "scene_sha256": scene.hash,
+                "threads": _sph_threads()}
         (out / "run_info.json").write_text(json.dumps(info, indent=2))
 
     sim.on_finish.append(finish)
     return sim, lambda s: driver.final_summary(s.wall_time, s.steps)
+
+
+def _sph_threads() -> int:
+    """Threads numba ran the SPH kernels on (NUMBA_NUM_THREADS), recorded beside the wall
+    time so that costs measured under different settings are not compared as equals."""
+    import numba
+
+    return int(numba.get_num_threads())

@@ -5,7 +5,8 @@ The calibration is the JSON written by ``benchmarks/tradeoff.py`` (copied to
 refreshed): rows of settings (inlet, dp, coefh, far-field order and points per
 wavelength) with measured errors (``amplitude``: first-harmonic amplitude error at
 the gauges, relative; ``phase``: degrees; ``drift``: relative depth-averaged
-buffer drift error) and wall time per simulated second on 2 cores. Settings that
+buffer drift error) and wall time per simulated second with the numba threads it ran on
+(``threads`` in ``run_info.json``). Settings that
 meet every requested tolerance are listed cheapest first.
 """
 from __future__ import annotations
@@ -63,5 +64,6 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
     for r in ok[:5]:
         s = ", ".join(f"{k}={v}" for k, v in r["settings"].items())
         e = ", ".join(f"{k} {abs(v):.3g}" for k, v in r["errors"].items())
-        lines.append(f"{s}: {e}; {r['wall_per_sim_s']:.1f} s wall per simulated second on 2 cores")
+        where = f"{r['threads']} thread(s)" if r.get("threads") else "this machine, threads not recorded"
+        lines.append(f"{s}: {e}; {r['wall_per_sim_s']:.1f} s wall per simulated second ({where})")
     return lines

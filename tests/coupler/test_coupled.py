@@ -44,6 +44,13 @@ def test_inprocess_run_writes_every_output(inprocess_run):
                  "run_info.json"):
         assert (inprocess_run / name).exists(), name
     assert np.isfinite(gauges(inprocess_run)).all()
+    import json
+
+    import numba
+
+    info = json.loads((inprocess_run / "run_info.json").read_text())
+    # the cost is recorded with the threads it was measured on (the tradeoff table reads it)
+    assert info["threads"] == numba.get_num_threads() and info["steps"] > 0
 
 
 def test_file_source_run_matches_inprocess(inprocess_run, tmp_path):
