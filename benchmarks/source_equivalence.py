@@ -102,18 +102,19 @@ def compare(dirs: dict[str, Path]) -> list[dict]:
             ea_shift = np.interp(t - delta / wave.omega, t, ea)
             _, aa, pa = harmonic_fit(t[m], ea_shift[m], wave.omega, 3)
             _, af, pf = harmonic_fit(t[m], ef[m], wave.omega, 3)
+            diff = ef[m] - ea_shift[m]
             row.update(target_phase_offset_deg=float(np.degrees(delta)),
                        amplitude_ratio=float(af[0] / aa[0]), phase_diff_deg=phase_difference_deg(pf[0], pa[0]),
-                       max_diff_over_H=float(np.max(np.abs(ef[m] - ea_shift[m])) / wave.height),
-                       rms_diff_over_H=float(np.sqrt(np.mean((ef[m] - ea_shift[m]) ** 2)) / wave.height))
+                       max_diff_over_H=float(np.max(np.abs(diff)) / wave.height),
+                       rms_diff_over_H=float(np.sqrt(np.mean(diff ** 2)) / wave.height),
+                       mean_diff_over_H=float(np.mean(diff) / wave.height))
             # the same difference split at half the wave frequency: the low-frequency part
             # (mean level, the tanks' seiches, start-up set-down) and the wave band
             low_a, low_f = running_period_mean(t, ea_shift, wave.period), running_period_mean(t, ef, wave.period)
             mb = m & np.isfinite(low_a) & np.isfinite(low_f)
             d_low = (low_f - low_a)[mb]
             d_band = ((ef - low_f) - (ea_shift - low_a))[mb]
-            row.update(mean_diff_over_H=float(np.mean(ef[m] - ea_shift[m]) / wave.height),
-                       low_freq_max_over_H=float(np.max(np.abs(d_low)) / wave.height),
+            row.update(low_freq_max_over_H=float(np.max(np.abs(d_low)) / wave.height),
                        wave_band_max_over_H=float(np.max(np.abs(d_band)) / wave.height),
                        wave_band_rms_over_H=float(np.sqrt(np.mean(d_band ** 2)) / wave.height))
         rows.append(row)

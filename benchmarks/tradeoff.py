@@ -76,6 +76,17 @@ def measure(out: Path) -> dict:
             "mass_change": s.get("mass_change"), "excluded": s.get("excluded")}
 
 
+def settings_of(sph: dict, hdp: float, farfield: str) -> dict:
+    """The settings columns of a row from an ``[sph]`` table (resolved, or as written: keys
+    left out take the scene defaults of sph.config)."""
+    viscosity = (f"alpha {sph.get('alpha', 0.01):g}" if sph.get("viscosity", "artificial") == "artificial"
+                 else f"laminar {sph.get('nu', 1e-6):g}")
+    return {"H/dp": round(hdp, 3), "dp": sph["dp"], "coefh": sph.get("coefh", 1.0),
+            "coefsound": sph.get("coefsound", 20.0), "boundary": sph.get("boundary", "dbc"),
+            "integrator": sph.get("integrator", "symplectic"), "inlet": sph["inlet"], "viscosity": viscosity,
+            "farfield": farfield}
+
+
 def collect_row(out: Path) -> dict:
     """A tradeoff row from a finished run folder."""
     import xarray as xr
@@ -86,11 +97,7 @@ def collect_row(out: Path) -> dict:
     sph, wave, ff = scene["sph"], scene["wave"], scene.get("farfield")
     farfield = "none" if not ff else f"{ff['order']}:{ff['points_per_wavelength']:g}"
     duration = scene["run"]["duration"]
-    return {"settings": {"H/dp": round(wave["height"] / sph["dp"], 3), "dp": sph["dp"], "coefh": sph["coefh"],
-                         "coefsound": sph.get("coefsound", 20.0), "boundary": sph["boundary"], "integrator": sph["integrator"], "inlet": sph["inlet"],
-                         "viscosity": (f"alpha {sph['alpha']:g}" if sph.get("viscosity", "artificial") == "artificial"
-                                       else f"laminar {sph.get('nu', 1e-6):g}"),
-                         "farfield": farfield},
+    return {"settings": settings_of(sph, wave["height"] / sph["dp"], farfield),
             "rc": 0, "wall_s": info["wall_time_s"], "duration": duration, "run": str(out),
             "errors": measure(out), "wall_per_sim_s": info["wall_time_s"] / duration,
             "particles": info["particles"], "threads": info.get("threads")}
@@ -152,11 +159,7 @@ def main(argv=None) -> int:
         data = scene_for(hdp, coefh, inlet, ff, args.duration)
         out = tmp / name
         r = run_cli(["run", str(write_scene(data, tmp / f"{name}.toml")), "--out", str(out), "--quiet"])
-        row = {"settings": {"H/dp": hdp, "dp": data["sph"]["dp"], "coefh": coefh,
-                            "coefsound": data["sph"].get("coefsound", 20.0),
-                            "boundary": data["sph"].get("boundary", "dbc"),
-                            "integrator": data["sph"].get("integrator", "symplectic"), "inlet": inlet, "farfield": ff},
-               "rc": r["rc"], "wall_s": r["wall_s"]}
+        row = {"settings": settings_of(data["sph"], hdp, ff), "rc": r["rc"], "wall_s": r["wall_s"]}
         if r["rc"] == 0:
             info = json.loads((out / "run_info.json").read_text())
             row["errors"] = measure(out)

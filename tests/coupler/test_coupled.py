@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 import xarray as xr
@@ -44,10 +45,6 @@ def test_inprocess_run_writes_every_output(inprocess_run):
                  "run_info.json"):
         assert (inprocess_run / name).exists(), name
     assert np.isfinite(gauges(inprocess_run)).all()
-    import json
-
-    import numba
-
     info = json.loads((inprocess_run / "run_info.json").read_text())
     # the cost is recorded with the threads it was measured on (the tradeoff table reads it)
     assert info["threads"] == numba.get_num_threads() and info["steps"] > 0
