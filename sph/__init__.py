@@ -6,7 +6,7 @@
 * :mod:`sph.geometry` lattice fills, tanks with boundary-particle walls and bed (+ mDBC ghost nodes)
 * :mod:`sph.kernels` Wendland C2 and cubic spline, support 2h, h = coefh sqrt(2) dp
 * :mod:`sph.eos` Tait equation of state
-* :mod:`sph.neighbours` cell-linked list, particles sorted by cell, skin 0.1 * 2h
+* :mod:`sph.neighbours` cell-linked list, particles sorted by cell, adaptive skin 0.02-0.1 x 2h
 * :mod:`sph.physics` continuity, density diffusion, pressure gradient, viscosity, gravity (NumPy, pairwise)
 * :mod:`sph.interaction` the fused numba gather loop and its NumPy twin
 * :mod:`sph.integrators` Verlet and symplectic, :mod:`sph.timestep` variable dt

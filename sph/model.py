@@ -182,6 +182,7 @@ class SPHModel:
                 # which the displacement check refers to)
                 self.cells.build_list(self.cells.pos_at_sort, ps.ptype)
             return False
+        self.cells.adapt_skin()
         order = self.cells.build(ps.pos)
         ps.permute(order)
         self.cells.finish(ps.pos, ps.ptype)

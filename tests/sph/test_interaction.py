@@ -145,3 +145,46 @@ def test_damping_kernel_single_array_equals_reference():
     zone.apply(ps, 0.01)
     zone.apply_reference(ref, 0.01)
     np.testing.assert_allclose(ps.vel, ref.vel, rtol=1e-12, atol=0)
+
+
+def _resort(ps, cells):
+    cells.adapt_skin()
+    order = cells.build(ps.pos)
+    ps.permute(order)
+    cells.finish(ps.pos, ps.ptype)
+
+
+def test_adaptive_skin_shrinks_for_slow_motion_and_keeps_the_list_exact():
+    """A slow drift (1e-6 m per check) sets the skin to its floor, 0.02 x 2h; a fast one
+    (1e-3 m per check) to its ceiling, 0.1 x 2h; in between 2 x TARGET_CHECKS x the
+    displacement per check. The interaction over a list built with the narrow skin,
+    after a move of 0.35 skin, still equals the brute-force reference."""
+    from sph.neighbours import MIN_SKIN_FRACTION, TARGET_CHECKS
+
+    ps, cells, eos = random_set(seed=3)
+    support = 2 * H
+    assert cells.skin == pytest.approx(0.1 * support)
+    _resort(ps, cells)
+    for step, expected in ((1e-3, 0.1 * support), (2e-5, 2 * TARGET_CHECKS * 2e-5),
+                           (1e-6, MIN_SKIN_FRACTION * support)):
+        base = ps.pos.copy()
+        k = 0
+        while True:
+            k += 1
+            if cells.needs_rebuild(base + np.array([k * step, 0.0])):
+                break
+        assert (k - 1) * step <= 0.5 * cells.skin * (1 + 1e-9) and k * step > 0.5 * cells.skin * (1 - 1e-9)
+        ps.pos[:] = base + np.array([k * step, 0.0])
+        _resort(ps, cells)
+        assert cells.skin == pytest.approx(expected, rel=1e-9)
+    assert MIN_SKIN_FRACTION * support < 2 * TARGET_CHECKS * 2e-5 < 0.1 * support
+    rng = np.random.default_rng(4)
+    ps.pos += rng.uniform(-0.35, 0.35, ps.pos.shape) * cells.skin / np.sqrt(2)
+    assert not cells.needs_rebuild(ps.pos)
+    prm = InteractionParams(h=H, kernel_id=kernels.KERNEL_IDS["wendland"], c0=eos.c0, rho0=1000.0, gamma=7.0,
+                            B=eos.B, gravity=9.81, visc_mode=VISC_LAMINAR, nu=1e-2, ddt_mode=DDT_FOURTAKAS,
+                            ddt_bound=DDT_BOUND_SKIP, delta=0.1, bound_continuity=True)
+    ar, ace, vdt = interact(ps, cells, prm)
+    ar_r, ace_r, vdt_r = interact_reference(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, prm)
+    for got, ref in ((ar, ar_r), (ace, ace_r), (vdt, vdt_r)):
+        assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
