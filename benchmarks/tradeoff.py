@@ -20,7 +20,9 @@ reads; ``--calibrate`` also copies them to ``coupler/data/``) and a Pareto plot
 ``--collect`` measures finished run folders (``wavecouple run ... --out DIR`` of the
 reference case, e.g. long runs made in the background) instead of running: their
 settings come from the resolved scene in the outputs' attributes, the cost from
-``run_info.json``.
+``run_info.json``. With ``--calibrate`` the collected rows are merged into the
+calibration table (a row of the same run folder is replaced, the others are kept), so
+that rows measured earlier, whose folders are gone, stay in it.
 """
 from __future__ import annotations
 
@@ -85,8 +87,9 @@ def settings_of(sph: dict, hdp: float, farfield: str) -> dict:
                  else f"laminar {sph.get('nu', 1e-6):g}")
     return {"H/dp": round(hdp, 3), "dp": sph["dp"], "coefh": sph.get("coefh", 1.0),
             "coefsound": sph.get("coefsound", 20.0), "boundary": sph.get("boundary", "dbc"),
-            "integrator": sph.get("integrator", "symplectic"), "inlet": sph["inlet"], "viscosity": viscosity,
-            "farfield": farfield}
+            "integrator": sph.get("integrator", "symplectic"),
+            "precision": "float32" if sph.get("float32", False) else "float64",
+            "inlet": sph["inlet"], "viscosity": viscosity, "farfield": farfield}
 
 
 def collect_row(out: Path) -> dict:
@@ -213,7 +216,7 @@ def main(argv=None) -> int:
         if not rows:
             print("no finished run folder given", file=sys.stderr)
             return 2
-        return finish(rows, "finished runs", args.calibrate)
+        return finish(rows, "finished runs", args.calibrate, merge=True)
     tmp = Path(tempfile.mkdtemp(prefix="wc_tradeoff_"))
     rows = []
     for hdp, coefh, inlet, ff in itertools.product(args.hdp, args.coefh, args.inlet, args.farfield):
@@ -238,13 +241,28 @@ def main(argv=None) -> int:
     return finish(rows, f"{args.duration} s of the reference case", args.calibrate, args.duration)
 
 
-def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None = None) -> int:
+def merge_rows(old: list[dict], new: list[dict]) -> list[dict]:
+    """``old`` with each row of the same ``run`` folder replaced by the one in ``new``, then
+    the new rows not yet in it (order kept). Rows measured before the precision column
+    existed were all float64 (the scenes' default): they get ``precision = "float64"``."""
+    by_run = {r.get("run"): r for r in new if r.get("run")}
+    out = []
+    for r in old:
+        r = by_run.pop(r.get("run"), r) if r.get("run") else r
+        r.setdefault("settings", {}).setdefault("precision", "float64")
+        out.append(r)
+    out += [r for r in new if not r.get("run") or r.get("run") in by_run]
+    return out
+
+
+def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None = None,
+           merge: bool = False) -> int:
     table = [{**r["settings"], **r["errors"], "wall_per_sim_s": r["wall_per_sim_s"], "threads": r.get("threads"),
               "rc": r["rc"]} for r in rows]
     print(f"\nspeed-accuracy trade, {what}")
     print_table(table, [("inlet", "{}"), ("H/dp", "{:g}"), ("coefh", "{:g}"), ("coefsound", "{:g}"), ("boundary", "{}"),
                         ("viscosity", "{}"),
-                        ("integrator", "{}"), ("farfield", "{}"),
+                        ("integrator", "{}"), ("precision", "{}"), ("farfield", "{}"),
                         ("amplitude", "{:.3f}"), ("phase", "{:.1f}"), ("drift", "{:.3f}"),
                         ("wall_per_sim_s", "{:.1f}"), ("threads", "{}"), ("rc", "{}")])
     path = write_json("tradeoff", {"duration": duration, "rows": rows})
@@ -253,8 +271,15 @@ def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None 
         pareto_plot(ok, RESULTS / "tradeoff.png")
     if calibrate and ok:
         dest = ROOT / "coupler" / "data" / "tradeoff_calibration.json"
-        shutil.copy(path, dest)
-        print(f"calibration copied to {dest}")
+        if merge and dest.exists():
+            data = json.loads(dest.read_text())
+            merged = merge_rows(data.get("rows", []), ok)
+            data.update(rows=merged, machine=json.loads(path.read_text()).get("machine", data.get("machine")))
+            dest.write_text(json.dumps(data, indent=2))
+            print(f"{len(ok)} row(s) merged into {dest} ({len(merged)} rows)")
+        else:
+            shutil.copy(path, dest)
+            print(f"calibration copied to {dest}")
     print(f"wrote {path}")
     return 0
 

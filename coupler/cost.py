@@ -17,9 +17,23 @@ FARFIELD_POINT_STEPS_PER_S = 1.3e5  # configs/farfield_streamfunction.toml, 2026
 # in-process far field, 1 s), 2026-12-14 after the interaction and mDBC speed-ups
 SPH_PARTICLE_INTERACTIONS_PER_S = 1.1e7
 # float32 pair arithmetic (sph.float32): 69.6 / 52.6 s = 1.32x on the dam break, 1.10x on
-# coupled_stokes2 (where mDBC, the inlet and the far field take a larger share)
+# coupled_stokes2 (where mDBC, the inlet and the far field take a larger share), 1.28x on
+# stokes2_intermediate at dp 0.02 (32.2 / 25.1 s, 0.3 s, 2 threads, 2026-12-15)
 SPH_FLOAT32_SPEEDUP = 1.2
 INTERACTIONS_PER_STEP = {"verlet": 1, "symplectic": 2}
+# A Verlet step does one interaction but the same per-step work besides (mDBC ghost
+# densities, the inlet's kinematics and mirrored densities, sort checks, outputs). On
+# stokes2_intermediate at dp 0.02 (46,515 particles, 2 threads, 0.3 s, 2026-12-15) a symplectic step
+# took 1.64x a Verlet one (32.2 / 19.6 s), not 2x: with mDBC or an inlet a Verlet step counts
+# as 2 / 1.64 = 1.22 interactions. The dam break (DBC, no inlet) calibrated the 1.
+VERLET_STEP_WITH_OVERHEAD = 1.22
+
+
+def interactions_per_step(sph) -> float:
+    """Interaction-equivalents of one step of ``sph.integrator`` (see VERLET_STEP_WITH_OVERHEAD)."""
+    if sph.integrator == "verlet" and (sph.boundary == "mdbc" or sph.inlet != "none"):
+        return VERLET_STEP_WITH_OVERHEAD
+    return float(INTERACTIONS_PER_STEP[sph.integrator])
 FARFIELD_BYTES_PER_POINT = 2500.0   # sparse operator, LU factors, RK stages
 SPH_BYTES_PER_PARTICLE = 400.0
 # Larger flumes run slower per particle-step (memory traffic): Inlet UW on stokes2_intermediate
@@ -100,6 +114,6 @@ def sph_cost(scene) -> dict:
     steps = math.ceil((scene.run.duration - start) / dt)
     size = max(1.0, counts["total"] / SPH_SIZE_REFERENCE) ** SPH_SIZE_EXPONENT
     return dict(particles=counts, h=sph.h, c0=c0, dt=dt, start_s=start, steps=steps,
-                wall_s=counts["total"] * steps * INTERACTIONS_PER_STEP[sph.integrator] * neighbour_factor(sph)
+                wall_s=counts["total"] * steps * interactions_per_step(sph) * neighbour_factor(sph)
                 * size / (SPH_PARTICLE_INTERACTIONS_PER_S * (SPH_FLOAT32_SPEEDUP if sph.float32 else 1.0)),
                 memory_mb=counts["total"] * SPH_BYTES_PER_PARTICLE / 1e6)
