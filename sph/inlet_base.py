@@ -196,8 +196,10 @@ class BufferZone:
         return self.create(model, np.column_stack([slots[jj, mm], zrow[jj]]))
 
     def set_density(self, model, mask) -> None:
-        """Mirrored density (sph.inlet_density) for the particles in ``mask``."""
-        idx = np.flatnonzero(mask)
+        """Mirrored density (sph.inlet_density) for the particles in ``mask`` (a boolean
+        mask or an array of indices)."""
+        mask = np.asarray(mask)
+        idx = np.flatnonzero(mask) if mask.dtype == bool else mask
         if idx.size == 0:
             return
         rho, mode = model_mirrored_density(model, idx, self.x_if)

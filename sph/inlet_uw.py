@@ -57,9 +57,11 @@ class InletUW(OpenBoundary):
             self.refill_left_edge(model, t)
         model.sort()
         ps = model.particles
-        bf = ps.ptype == BUFFER
-        if bf.any():
-            u, w = self.kin.velocity(ps.pos[bf, 0], ps.pos[bf, 1], t)
+        # indices, not a mask: one scan of the types instead of one per array indexed
+        bf = np.flatnonzero(ps.ptype == BUFFER)
+        if bf.size:
+            xz = ps.pos[bf]
+            u, w = self.kin.velocity(xz[:, 0], xz[:, 1], t)
             ps.vel[bf, 0] = u
             ps.vel[bf, 1] = w
             self.inlet.set_density(model, bf)
