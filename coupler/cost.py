@@ -12,10 +12,11 @@ import math
 FARFIELD_POINT_STEPS_PER_S = 1.3e5  # configs/farfield_streamfunction.toml, 2026-12-14
 # particle-interactions per second of the SPH solver at coefh 1, float64, 2 threads (a
 # Verlet step is one interaction, a symplectic step two; neighbour_factor scales to other
-# coefh): 11.75e6 on the dam break (Verlet, DBC; benchmarks/sph_throughput.py), 10.5e6 on
-# configs/coupled_stokes2.toml (4.69e6 at coefh 1.5 x 2.25; symplectic, mDBC, Inlet UW,
-# in-process far field, 1 s), 2026-12-14 after the interaction and mDBC speed-ups
-SPH_PARTICLE_INTERACTIONS_PER_S = 1.1e7
+# coefh). Until 2026-12-14: 1.1e7 (11.75e6 on the dam break, Verlet, DBC; 10.5e6 on
+# coupled_stokes2). Session 10 (adaptive skin, branch-free ghost densities): stokes2_intermediate
+# at dp 0.04, zero_mass_flux frame, 100 s, symplectic float64, 2 threads alone, took 1606 s where
+# 1.1e7 gave 1956 s: 1.1e7 x 1956 / 1606 = 1.34e7.
+SPH_PARTICLE_INTERACTIONS_PER_S = 1.34e7
 # float32 pair arithmetic (sph.float32): 69.6 / 52.6 s = 1.32x on the dam break, 1.10x on
 # coupled_stokes2 (where mDBC, the inlet and the far field take a larger share), 1.28x on
 # stokes2_intermediate at dp 0.02 (32.2 / 25.1 s, 0.3 s, 2 threads, 2026-12-15)
@@ -36,12 +37,14 @@ def interactions_per_step(sph) -> float:
     return float(INTERACTIONS_PER_STEP[sph.integrator])
 FARFIELD_BYTES_PER_POINT = 2500.0   # sparse operator, LU factors, RK stages
 SPH_BYTES_PER_PARTICLE = 400.0
-# Larger flumes run slower per particle-step (memory traffic): Inlet UW on stokes2_intermediate
-# measured 22 s per simulated second at 12,830 particles (dp 0.04, 40 s run; the model: 20), 191 s at
-# 46,515 (dp 0.02, 1.36x the model) and 1,014 s at 108,975 (dp 0.01, 8 s run, 1.5x), 2 threads,
-# partly shared. The model scales by (N / N_ref)^0.2 above N_ref.
+# Larger flumes run slower per particle-step (memory traffic). Until 2026-12-14 the exponent was
+# 0.2, fitted to three runs on a partly shared machine (22 s per simulated second at 12,830
+# particles, 191 s at 46,515, 1,014 s at 108,975). Session 10, both runs alone on 2 threads: the
+# dp 0.04 run above (12,830) and Inlet UW at dp 0.01 (104,775 particles, 9.6 m tank, 10 s, Verlet +
+# float32: 2846 s). With 1.34e7 the exponent that fits the second is 0.034: in these runs, nearly no
+# size penalty is left. Checked against a third run (H/dp 6, see README "Performance").
 SPH_SIZE_REFERENCE = 12830
-SPH_SIZE_EXPONENT = 0.2
+SPH_SIZE_EXPONENT = 0.034
 
 
 def farfield_cost(scene) -> dict:
