@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import RESULTS, ROOT, print_table, run_cli, scene_variant, write_json, write_scene  # noqa: E402
+from _common import (RESULTS, ROOT, machine, print_table, run_cli, scene_variant, write_json,  # noqa: E402
+                     write_scene)
 
 SCENE = ROOT / "configs" / "stokes2_intermediate.toml"
 COUPLED = ROOT / "configs" / "coupled_stokes2.toml"
@@ -274,7 +275,7 @@ def finish(rows: list[dict], what: str, calibrate: bool, duration: float | None 
         if merge and dest.exists():
             data = json.loads(dest.read_text())
             merged = merge_rows(data.get("rows", []), ok)
-            data.update(rows=merged, machine=json.loads(path.read_text()).get("machine", data.get("machine")))
+            data.update(rows=merged, machine=machine())
             dest.write_text(json.dumps(data, indent=2))
             print(f"{len(ok)} row(s) merged into {dest} ({len(merged)} rows)")
         else:

@@ -28,13 +28,6 @@ INTERACTIONS_PER_STEP = {"verlet": 1, "symplectic": 2}
 # took 1.64x a Verlet one (32.2 / 19.6 s), not 2x: with mDBC or an inlet a Verlet step counts
 # as 2 / 1.64 = 1.22 interactions. The dam break (DBC, no inlet) calibrated the 1.
 VERLET_STEP_WITH_OVERHEAD = 1.22
-
-
-def interactions_per_step(sph) -> float:
-    """Interaction-equivalents of one step of ``sph.integrator`` (see VERLET_STEP_WITH_OVERHEAD)."""
-    if sph.integrator == "verlet" and (sph.boundary == "mdbc" or sph.inlet != "none"):
-        return VERLET_STEP_WITH_OVERHEAD
-    return float(INTERACTIONS_PER_STEP[sph.integrator])
 FARFIELD_BYTES_PER_POINT = 2500.0   # sparse operator, LU factors, RK stages
 SPH_BYTES_PER_PARTICLE = 400.0
 # Larger flumes run slower per particle-step (memory traffic). Until 2026-12-14 the exponent was
@@ -45,6 +38,13 @@ SPH_BYTES_PER_PARTICLE = 400.0
 # size penalty is left. Checked against a third run (H/dp 6, see README "Performance").
 SPH_SIZE_REFERENCE = 12830
 SPH_SIZE_EXPONENT = 0.034
+
+
+def interactions_per_step(sph) -> float:
+    """Interaction-equivalents of one step of ``sph.integrator`` (see VERLET_STEP_WITH_OVERHEAD)."""
+    if sph.integrator == "verlet" and (sph.boundary == "mdbc" or sph.inlet != "none"):
+        return VERLET_STEP_WITH_OVERHEAD
+    return float(INTERACTIONS_PER_STEP[sph.integrator])
 
 
 def farfield_cost(scene) -> dict:

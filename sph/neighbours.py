@@ -16,11 +16,12 @@ The skin adapts to the flow (:meth:`CellList.adapt_skin`): at each sort it is se
 that, at the displacement per check observed since the last sort, the next sort comes
 after about :data:`TARGET_CHECKS` checks, within [0.02, 0.1] x 2h. A wider skin means
 rarer sorts and longer lists. In the dam break the flow is fast and the skin stays at
-0.1 (a sort every ~10 steps). A gentle wave at dp 0.02 moves ~2e-5 m per step; there
+0.1 (a sort every ~11 steps). A gentle wave at dp 0.02 moves ~2e-5 m per step; there
 the skin drops to 0.02 and the interaction runs 14 % faster (46,515 particles, 2
 threads: 4.9 against 5.7 ms), for one sort every ~40 steps. The skin only sets the
-cost: the displacement check keeps the list exact at any skin. Within a row, particles are also sorted by strips of width
-(2h + skin) / ``STRIPS`` (``strip_start``), so the list pass scans only the strips within
+cost: the displacement check keeps the list exact at any skin.
+
+Within a row, particles are also sorted by strips of width (2h + skin) / ``STRIPS`` (``strip_start``), so the list pass scans only the strips within
 2h + skin of a particle in x: ~65 candidates instead of the ~87 of the 3 x 3 cells.
 """
 from __future__ import annotations
@@ -34,16 +35,16 @@ LIST_PAD = 8
 # strips per cell in x (the sort key within a row; cells stay contiguous)
 STRIPS = 4
 # adaptive skin: aim for a sort every TARGET_CHECKS displacement checks (one or two per
-# step), the skin kept within [MIN_SKIN, 1] x the skin_fraction given (of 2h)
+# step), the skin kept within [MIN_SKIN_FRACTION, skin_fraction] x 2h
 TARGET_CHECKS = 40
 MIN_SKIN_FRACTION = 0.02
 
 
 class CellList:
-    def __init__(self, lo, hi, support: float, skin_fraction: float = 0.1, adaptive: bool = True):
+    def __init__(self, lo, hi, support: float, skin_fraction: float = 0.1):
         self.support = float(support)
         self.max_skin = skin_fraction * self.support
-        self.min_skin = min(MIN_SKIN_FRACTION * self.support, self.max_skin) if adaptive else self.max_skin
+        self.min_skin = min(MIN_SKIN_FRACTION * self.support, self.max_skin)
         # the cells are sized for the widest skin; the list radius is support + skin
         self.skin = self.max_skin
         self.size = self.support + self.max_skin
@@ -127,8 +128,9 @@ class CellList:
     def adapt_skin(self) -> float:
         """Skin for the next sort: 2 x TARGET_CHECKS x the max displacement per check seen
         since the last sort, within [min_skin, max_skin]; unchanged before the first sort
-        or when the last check saw no motion measure (NaN). Call before :meth:`build`."""
-        if self.checks > 0 and self.last_d2 == self.last_d2 and self.last_d2 < 1e300:
+        or when the last check saw a NaN position (max_displacement2 reports it as 1e300).
+        Call before :meth:`build`."""
+        if self.checks > 0 and self.last_d2 < 1e300:
             per_check = np.sqrt(self.last_d2) / self.checks
             self.skin = float(min(max(2.0 * TARGET_CHECKS * per_check, self.min_skin), self.max_skin))
         self.checks = 0
