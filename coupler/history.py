@@ -62,3 +62,44 @@ def buffer_fill(n_buffer) -> np.ndarray:
     if n.size == 0 or n[0] <= 0:
         return np.full(n.shape, np.nan)
     return n / n[0]
+
+
+def incident_reflected_history(t, eta, x, eta_target, k: float, omega: float, period: float,
+                               t_start: float, periods_per_window: int = 5) -> dict:
+    """Per window of ``periods_per_window`` whole periods from ``t_start``: the first
+    harmonic at a row of gauges split into an incident and a reflected wave
+    (``coupler.analysis.separate_incident_reflected``, Mansard & Funke 1980).
+
+    ``eta`` and ``eta_target`` are (time, gauge); the target is a pure incident wave, so
+    ``incident_error`` = |I| / |I_target| - 1 is the error of the wave the inlet sends,
+    ``reflection`` = |R| / |I| what comes back from downstream, and
+    ``incident_phase_error_deg`` = arg I - arg I_target. A reflection alone moves the
+    gauge amplitudes by up to +-|R / I| (modulated with 2 k x) but leaves the incident
+    amplitude alone; an incident error moves every gauge alike. The gauges must not all
+    be a multiple of L/2 apart (ValueError)."""
+    from coupler.analysis import separate_incident_reflected
+
+    t = np.asarray(t, float)
+    eta = np.asarray(eta, float)
+    eta_target = np.asarray(eta_target, float)
+    span = periods_per_window * period
+    n = int(np.floor((t[-1] - t_start) / span + 1e-9)) if t.size else 0
+    rows = []
+    for i in range(max(n, 0)):
+        lo, hi = t_start + i * span, t_start + (i + 1) * span
+        m = (t >= lo - 1e-9) & (t < hi - 1e-9)
+        if m.sum() < 8:
+            continue
+        Z, Zt = [], []
+        for j in range(eta.shape[1]):
+            _, a, p = harmonic_fit(t[m], eta[m, j], omega, 3)
+            _, at, pt = harmonic_fit(t[m], eta_target[m, j], omega, 3)
+            Z.append(a[0] * np.exp(1j * p[0]))
+            Zt.append(at[0] * np.exp(1j * pt[0]))
+        I, R = separate_incident_reflected(x, Z, k)
+        It, _ = separate_incident_reflected(x, Zt, k)
+        rows.append((0.5 * (lo + hi), abs(I) / abs(It) - 1.0, abs(R) / abs(I),
+                     phase_difference_deg(np.angle(I), np.angle(It))))
+    arr = np.array(rows, float).reshape(-1, 4)
+    return {"t_mid": arr[:, 0], "incident_error": arr[:, 1], "reflection": arr[:, 2],
+            "incident_phase_error_deg": arr[:, 3]}

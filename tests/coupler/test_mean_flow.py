@@ -1,0 +1,51 @@
+"""coupler.mean_flow against a synthetic snapshot file whose mean current is known."""
+import numpy as np
+import pytest
+
+from coupler.mean_flow import mean_current_profile, return_current
+from coupler.output.h5part import H5PartWriter
+from sph.particles import BOUNDARY, FLUID
+
+T = 2.0
+
+
+def write_snapshots(path, t_end=20.0, dt=0.5):
+    """Particles on a 0.02 m lattice below z = 0.9 m; u = U(z) + 0.3 cos(omega t) with
+    U(z) = -0.01 + 0.02 z (m/s), plus a wall row moving at 5 m/s that must be ignored."""
+    xs, zs = np.meshgrid(np.arange(0.01, 4.0, 0.02), np.arange(0.01, 0.9, 0.02), indexing="ij")
+    x, z = xs.ravel(), zs.ravel()
+    wall = np.arange(0.0, 4.0, 0.02)
+    pos = np.concatenate([np.stack([x, z], 1), np.stack([wall, np.full(wall.size, 0.3)], 1)])
+    kind = np.concatenate([np.full(x.size, FLUID), np.full(wall.size, BOUNDARY)])
+    w = H5PartWriter(path)
+    for t in np.arange(0.0, t_end + 1e-9, dt):
+        u = np.concatenate([-0.01 + 0.02 * z + 0.3 * np.cos(2 * np.pi * t / T), np.full(wall.size, 5.0)])
+        vel = np.stack([u, np.zeros_like(u)], 1)
+        w.write(t, pos, vel, np.full(u.size, 1000.0), np.zeros(u.size), np.arange(u.size), kind)
+
+
+def test_window_means_recover_the_current_profile(tmp_path):
+    f = tmp_path / "particles.h5part"
+    write_snapshots(f)
+    out = mean_current_profile(f, (1.0, 3.0), z_top=0.8, period=T, t_start=2.0, periods_per_window=2,
+                               n_bins=4)
+    # windows [2, 6), [6, 10), [10, 14), [14, 18); [18, 20] is incomplete and left out
+    np.testing.assert_allclose(out["t_mid"], [4.0, 8.0, 12.0, 16.0])
+    np.testing.assert_allclose(out["z"], [0.1, 0.3, 0.5, 0.7])
+    # the oscillation cancels over whole periods sampled at T/4; the profile is linear in z,
+    # so each bin's mean is its centre's value
+    np.testing.assert_allclose(out["u"], np.broadcast_to(-0.01 + 0.02 * out["z"], (4, 4)), atol=1e-12)
+
+
+def test_bad_arguments_name_themselves(tmp_path):
+    with pytest.raises(ValueError, match="x_range"):
+        mean_current_profile(tmp_path / "none.h5part", (3.0, 1.0), 0.8, T, 0.0)
+
+
+def test_return_current_is_second_order_stokes_flux():
+    """-M / h against the second-order flux g a^2 / (2 c) (independent closed form)."""
+    from potential_flow.waves import make_wave
+
+    w = make_wave("stokes2", 0.08, 1.0, period=2.0)
+    expected = -9.81 * 0.04 ** 2 / (2 * w.c * 1.0)
+    assert return_current(w) == pytest.approx(expected, rel=0.03)
