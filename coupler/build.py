@@ -85,7 +85,48 @@ def advice(scene, damping_reflection=None) -> list[str]:
                      "inlet swings (measured on configs/coupled_stokes2.toml: -1.6/+1.5 mm over 12-26 s, the phase "
                      "by +-1.1 deg; with it -0.06/+0.13 mm and -0.4/+0.3 deg); set farfield.long_wave_absorption = true")
     lines += damping_advice(scene, damping_reflection)
+    lines += buffer_advice(scene)
     return lines
+
+
+def buffer_gap(scene) -> dict | None:
+    """How far the Inlet UW buffer's upstream gap travels in the run (no ``refill``).
+
+    Inlet UW creates no particle, so the buffer's particles carry their Lagrangian mean
+    velocity u_L(z) = u_SD(z) + U (the Stokes drift, Kanehira et al. eq. 2, plus the
+    source frame's current U: 0 in raschii's frame, -M / h in a closed flume's) and, where
+    u_L > 0, leave an empty strip behind them at the buffer's upstream edge x0 - W. At the
+    surface the strip's front is at x0 - W + u_L(0) t_d after a drift time t_d, taken as
+    the run's duration less half the inlet ramp (the drift grows with the ramped height
+    squared). The fluid at x0 sees the gap once the front is within the kernel support 2h
+    of x0. Returns the surface drift (m/s), t_d (s), the front's travel and the width that
+    keeps it 2h away, or None when the scene has no Inlet UW without refill."""
+    sph = scene.sph
+    if sph is None or sph.inlet != "uw" or sph.refill or scene.wave is None:
+        return None
+    from coupler.coupled import target_wave
+    from sph.inlet_geometry import buffer_width
+
+    wave = target_wave(scene)
+    u_surface = float(wave.stokes_drift(0.0)) + wave.current
+    t_drift = max(scene.run.duration - 0.5 * sph.ramp_periods * wave.period, 0.0)
+    travel = max(u_surface, 0.0) * t_drift
+    return {"surface_drift": u_surface, "drift_time": t_drift, "travel": travel,
+            "width": buffer_width(sph), "support": sph.support, "needed_width": travel + sph.support}
+
+
+def buffer_advice(scene) -> list[str]:
+    """A warning when the Inlet UW buffer's upstream gap reaches the interface's kernel
+    support within the run (:func:`buffer_gap`), with the width or option that avoids it."""
+    g = buffer_gap(scene)
+    if g is None or g["needed_width"] <= g["width"]:
+        return []
+    need = math.ceil(g["needed_width"] / 0.05 - 1e-9) * 0.05
+    return [f"sph.buffer_width = {g['width']:.3g} m with run.duration = {scene.run.duration:g} s: Inlet UW creates "
+            f"no particle, and the buffer's surface particles drift forward at {1e3 * g['surface_drift']:.1f} mm/s "
+            f"(Stokes drift plus the source frame's current), leaving a gap at the buffer's upstream edge that "
+            f"travels {g['travel']:.3f} m in {g['drift_time']:.0f} s and so comes within the kernel support "
+            f"({g['support']:.3f} m) of the interface; set sph.buffer_width >= {need:.2f} m or sph.refill = true"]
 
 
 def damping_reflection_of(scene):

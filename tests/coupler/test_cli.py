@@ -57,6 +57,40 @@ def test_check_advises_against_measured_inaccurate_wave_settings(capsys):
     assert "nu = alpha h c0 / 8 = 0.0066 m2/s" in line and "7.7 % at x = 7.845 m" in line
 
 
+def test_check_advises_a_wider_buffer_when_the_drift_gap_reaches_the_interface(capsys):
+    """Inlet UW without refill: the surface drift u_SD(0) + U empties the buffer from its
+    upstream edge. Against the closed forms (Kanehira et al. eq. 2; U = -M / h with
+    M = g a^2 / (2 c), second order): 7.4 mm/s in raschii's frame, 4.4 mm/s in the closed
+    flume's; 100 s less half the 4 s ramp."""
+    import math
+
+    from coupler.build import buffer_gap
+    from coupler.scene import load_scene
+
+    root = Path(__file__).resolve().parents[2]
+    scene = str(root / "configs" / "stokes2_intermediate.toml")
+    assert main(["check", scene, "--json"]) == 0          # 20 s: the gap stays 2h away
+    assert json.loads(capsys.readouterr().out)["advice"] == []
+    L, T, a, h = 5.2255, 2.0, 0.04, 1.0
+    k, c = 2 * math.pi / L, L / T
+    u_sd = c * (a * k) ** 2 * math.cosh(2 * k * h) / (2 * math.sinh(k * h) ** 2)
+    u_r = -9.81 * a * a / (2 * c * h)
+    for frame, u_surface in (("zero_current", u_sd), ("zero_mass_flux", u_sd + u_r)):
+        sets = ["run.duration=100", f"sph.analytic_frame={frame}"]
+        g = buffer_gap(load_scene(scene, sets))
+        assert g["surface_drift"] == pytest.approx(u_surface, rel=0.03)
+        assert g["travel"] == pytest.approx(u_surface * 98.0, rel=0.03)
+        assert main(["check", scene, "--json"] + [a for s in sets for a in ("--set", s)]) == 0
+        (line,) = json.loads(capsys.readouterr().out)["advice"]
+        assert "sph.buffer_width = 0.3 m" in line and "sph.refill = true" in line
+        need = float(line.split("sph.buffer_width >= ")[1].split(" m")[0])
+        assert need >= u_surface * 98.0 + 0.085 - 1e-9
+    sets = ["run.duration=100", "sph.analytic_frame=zero_mass_flux", "sph.buffer_width=0.6"]
+    assert main(["check", scene, "--json"] + [a for s in sets for a in ("--set", s)]) == 0
+    assert json.loads(capsys.readouterr().out)["advice"] == []
+    assert buffer_gap(load_scene(scene, ["run.duration=100", "sph.refill=true"])) is None
+
+
 def test_check_reports_damping_zone_reflection_and_advises_on_strong_ones(capsys):
     """The scene's zone (6 m, 6 1/s) reflects under 1 %; the former 4 m, 10 1/s zone 5-6 %
     (SPH measured 5.0 %, benchmarks/damping_reflection.py), and check says what reflects less."""
