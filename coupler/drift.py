@@ -15,6 +15,11 @@ u_SD(z) = c (ak)^2 cosh(2k(h + z)) / (2 sinh^2 kh) and U the Eulerian mean curre
 the source's wave: 0 for raschii's wave (an analytic source), the return current of a
 closed far-field flume when the far field is the source (its buffer particles follow
 u_SD + U, which nearly cancel).
+
+A buffer particle that crosses x0 becomes fluid and from then on moves as the SPH fluid
+does, so "started in the buffer" mixes two paths; ``buffer_resident`` keeps only the
+particles that are still buffer particles at t2 (their whole path was the inlet's
+kinematics), which is the paper's "drift in the buffer zone" in a long run.
 """
 from __future__ import annotations
 
@@ -23,6 +28,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+
+from sph.particles import BUFFER
 
 
 def group_velocity(wave) -> float:
@@ -54,7 +61,7 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     cg = group_velocity(wave)
     with h5py.File(h5part, "r") as f:
         first = _read(f, steps[0], ("x", "z", "id", "type"))
-        last = _read(f, steps[-1], ("x", "id"))
+        last = _read(f, steps[-1], ("x", "id", "type"))
         moving = first["type"] != 1
         ids0 = first["id"][moving]
         xi = first["x"][moving]
@@ -81,6 +88,8 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     pos = np.clip(np.searchsorted(last["id"], ids0, sorter=order), 0, len(order) - 1)
     alive = last["id"][order[pos]] == ids0
     x2 = np.where(alive, last["x"][order[pos]], np.nan)
+    # still a buffer particle at t2: its path was the inlet's kinematics throughout
+    resident = alive & (last["type"][order[pos]] == BUFFER)
     vel = (x2 - x_at_t1) / (t2 - t_at)
     # the orbital motion cancels only over whole periods: a particle whose t1 has no
     # snapshot (snapshot interval not dividing T) is left out rather than biased
@@ -91,7 +100,7 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     u_sd = wave.stokes_drift(centres)
     out = {"depth_bin": centres, "stokes_drift": u_sd,
            "drift_analytic": u_sd + float(getattr(wave, "current", 0.0)), "t2": float(t2)}
-    for name, region in (("buffer", xi < x0), ("fluid", xi >= x0)):
+    for name, region in (("buffer", xi < x0), ("fluid", xi >= x0), ("buffer_resident", (xi < x0) & resident)):
         sel = valid & region
         idx = np.clip(np.digitize(zi[sel], edges) - 1, 0, n_bins - 1)
         sums = np.bincount(idx, weights=vel[sel], minlength=n_bins)
@@ -121,9 +130,12 @@ def write_drift(path: str | Path, drift: dict, attrs: dict) -> None:
 
     ds = xr.Dataset(
         {k: ("depth_bin", np.asarray(drift[k]), cf(k)) for k in
-         ("drift_buffer", "drift_fluid", "drift_analytic", "stokes_drift", "count_buffer", "count_fluid")},
+         ("drift_buffer", "drift_fluid", "drift_analytic", "stokes_drift", "count_buffer", "count_fluid")
+         + tuple(k for k in ("drift_buffer_resident", "count_buffer_resident") if k in drift)},
         coords={"depth_bin": ("depth_bin", drift["depth_bin"], cf("depth_bin"))},
         attrs={**attrs, "t2": drift["t2"],
                "buffer_depth_averaged_error": depth_averaged_error(drift, "buffer"),
-               "fluid_depth_averaged_error": depth_averaged_error(drift, "fluid")})
+               "fluid_depth_averaged_error": depth_averaged_error(drift, "fluid"),
+               **({"buffer_resident_depth_averaged_error": depth_averaged_error(drift, "buffer_resident")}
+                  if "count_buffer_resident" in drift else {})})
     ds.to_netcdf(path, engine="h5netcdf")

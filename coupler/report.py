@@ -109,6 +109,8 @@ def run_summary(d: Path, keep_history: bool = False) -> dict:
         with _open(d / "drift.nc") as ds:
             out["drift_error_buffer"] = float(ds.attrs.get("buffer_depth_averaged_error", np.nan))
             out["drift_error_fluid"] = float(ds.attrs.get("fluid_depth_averaged_error", np.nan))
+            if "buffer_resident_depth_averaged_error" in ds.attrs:
+                out["drift_error_buffer_resident"] = float(ds.attrs["buffer_resident_depth_averaged_error"])
     if (d / "sph_diagnostics.nc").exists():
         with _open(d / "sph_diagnostics.nc") as ds:
             tm = ds["total_mass"].values if "total_mass" in ds else ds["fluid_mass"].values

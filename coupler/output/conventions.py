@@ -33,6 +33,8 @@ CF: dict[str, dict[str, str]] = {
     "excluded": dict(units="1", long_name="particles excluded by the guards, cumulative"),
     "depth_bin": dict(units="m", long_name="initial height above still-water level (bin centre)", axis="Z"),
     "drift_buffer": dict(units="m s-1", long_name="mean horizontal drift velocity of buffer-zone particles"),
+    "drift_buffer_resident": dict(units="m s-1", long_name="mean horizontal drift velocity of buffer-zone particles "
+                                                         "that are still buffer particles at the end"),
     "drift_fluid": dict(units="m s-1", long_name="mean horizontal drift velocity of fluid-domain particles"),
     "drift_analytic": dict(units="m s-1", long_name="Lagrangian mean velocity u_SD + U of the source's wave "
                                                    "(U: its Eulerian mean current)"),

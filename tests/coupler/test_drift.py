@@ -51,3 +51,28 @@ def test_snapshots_that_miss_whole_periods_give_nan_not_a_biased_drift(tmp_path)
     write_paths(path, 1.3, 15.6, WAVE.stokes_drift)     # no snapshot at 15.6 - 2 n
     d = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=2.0, x_end=10.0)
     assert np.isnan(depth_averaged_error(d, "buffer")) and np.isnan(depth_averaged_error(d, "fluid"))
+
+
+def test_buffer_particles_that_became_fluid_are_told_apart(tmp_path):
+    """Buffer particles that cross x0 (here those starting within 0.15 m of it) turn FLUID
+    and drift three times faster: the 'buffer' bins mix both, 'buffer_resident' keeps the
+    ones whose path was the inlet's kinematics all along."""
+    xs, zs = np.meshgrid(np.arange(-0.3, 2.0, 0.1), np.arange(0.05, 1.0, 0.1), indexing="ij")
+    x0, z0 = xs.ravel(), zs.ravel()
+    n = x0.size
+    crossing = (x0 < 0) & (x0 > -0.15)
+    ud = WAVE.stokes_drift(z0 - 1.0) * np.where(crossing, 3.0, 1.0)
+    path = tmp_path / "p.h5part"
+    w = H5PartWriter(path)
+    for t in np.arange(0.0, 16.0 + 1e-9, 0.5):
+        x = x0 + ud * t + 0.03 * np.sin(WAVE.omega * t - WAVE.k * x0)
+        z = z0 + 0.02 * np.cos(WAVE.omega * t - WAVE.k * x0)
+        kind = np.where(x0 < 0, 2, 0)
+        kind[crossing & (t > 8.0)] = 0
+        pos = np.column_stack([x, z])
+        w.write(float(t), pos, np.zeros_like(pos), np.full(n, 1000.0), np.zeros(n), np.arange(n),
+                kind.astype(np.int8))
+    d = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=2.0, x_end=10.0)
+    assert abs(depth_averaged_error(d, "buffer_resident")) < 0.01
+    assert depth_averaged_error(d, "buffer") > 0.5            # (2 x 1 + 3) / 3 - 1 = 0.67
+    assert d["count_buffer_resident"].sum() == (x0 < -0.15).sum()
