@@ -34,7 +34,7 @@ from benchmarks._common import print_table, write_json  # noqa: E402
 def analyse(run: Path, window: int = 5, bins: int = 6) -> dict:
     from coupler.analysis import harmonic_fit
     from coupler.drift import group_velocity
-    from coupler.history import buffer_fill, incident_reflected_history
+    from coupler.history import buffer_fill, incident_reflected_history, windows
     from coupler.mean_flow import mean_current_profile, return_current
     from coupler.report import _open, _scene_of, _wave_from_scene, developed_start
 
@@ -50,9 +50,9 @@ def analyse(run: Path, window: int = 5, bins: int = 6) -> dict:
     T, omega = wave.period, wave.omega
     sep = incident_reflected_history(t, eta, xg, target, wave.k, omega, T, t_start, window)
     rows = []
-    for i, tm in enumerate(sep["t_mid"]):
-        lo, hi = tm - 0.5 * window * T, tm + 0.5 * window * T
-        m = (t >= lo - 1e-9) & (t < hi - 1e-9)
+    # the same windows as incident_reflected_history's, in the same order
+    for i, (lo, hi, m) in enumerate(windows(t, t_start, window * T)):
+        tm = 0.5 * (lo + hi)
         level = np.mean([harmonic_fit(t[m], eta[m, j], omega, 3)[0]
                          - harmonic_fit(t[m], target[m, j], omega, 3)[0] for j in range(xg.size)])
         rows.append({"t_mid": float(tm), "incident_error": float(sep["incident_error"][i]),

@@ -130,12 +130,11 @@ def write_drift(path: str | Path, drift: dict, attrs: dict) -> None:
 
     ds = xr.Dataset(
         {k: ("depth_bin", np.asarray(drift[k]), cf(k)) for k in
-         ("drift_buffer", "drift_fluid", "drift_analytic", "stokes_drift", "count_buffer", "count_fluid")
-         + tuple(k for k in ("drift_buffer_resident", "count_buffer_resident") if k in drift)},
+         ("drift_buffer", "drift_fluid", "drift_buffer_resident", "drift_analytic", "stokes_drift",
+          "count_buffer", "count_fluid", "count_buffer_resident")},
         coords={"depth_bin": ("depth_bin", drift["depth_bin"], cf("depth_bin"))},
         attrs={**attrs, "t2": drift["t2"],
                "buffer_depth_averaged_error": depth_averaged_error(drift, "buffer"),
                "fluid_depth_averaged_error": depth_averaged_error(drift, "fluid"),
-               **({"buffer_resident_depth_averaged_error": depth_averaged_error(drift, "buffer_resident")}
-                  if "count_buffer_resident" in drift else {})})
+               "buffer_resident_depth_averaged_error": depth_averaged_error(drift, "buffer_resident")})
     ds.to_netcdf(path, engine="h5netcdf")

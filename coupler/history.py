@@ -21,6 +21,18 @@ import numpy as np
 from coupler.analysis import harmonic_fit, phase_difference_deg
 
 
+def windows(t, t_start: float, span: float, min_samples: int = 8):
+    """Yield (lo, hi, mask) for the whole windows [t_start + i span, t_start + (i + 1) span)
+    that end by the last sample, skipping those with fewer than ``min_samples`` samples."""
+    t = np.asarray(t, float)
+    n = int(np.floor((t[-1] - t_start) / span + 1e-9)) if t.size else 0
+    for i in range(max(n, 0)):
+        lo, hi = t_start + i * span, t_start + (i + 1) * span
+        m = (t >= lo - 1e-9) & (t < hi - 1e-9)
+        if m.sum() >= min_samples:
+            yield lo, hi, m
+
+
 def period_history(t, eta, eta_target, omega: float, period: float, t_start: float) -> dict:
     """Per whole period [t_start + n T, t_start + (n + 1) T]: amplitude error (relative),
     phase error (degrees), mean level of the model and of the target.
@@ -30,13 +42,8 @@ def period_history(t, eta, eta_target, omega: float, period: float, t_start: flo
     t = np.asarray(t, float)
     eta = np.asarray(eta, float)
     eta_target = np.asarray(eta_target, float)
-    n = int(np.floor((t[-1] - t_start) / period + 1e-9)) if t.size else 0
     rows = []
-    for i in range(max(n, 0)):
-        lo, hi = t_start + i * period, t_start + (i + 1) * period
-        m = (t >= lo - 1e-9) & (t < hi - 1e-9)
-        if m.sum() < 8:
-            continue
+    for lo, hi, m in windows(t, t_start, period):
         mean_m, a_m, p_m = harmonic_fit(t[m], eta[m], omega, 3)
         mean_t, a_t, p_t = harmonic_fit(t[m], eta_target[m], omega, 3)
         rows.append((0.5 * (lo + hi), a_m[0] / a_t[0] - 1.0, phase_difference_deg(p_m[0], p_t[0]),
@@ -82,14 +89,8 @@ def incident_reflected_history(t, eta, x, eta_target, k: float, omega: float, pe
     t = np.asarray(t, float)
     eta = np.asarray(eta, float)
     eta_target = np.asarray(eta_target, float)
-    span = periods_per_window * period
-    n = int(np.floor((t[-1] - t_start) / span + 1e-9)) if t.size else 0
     rows = []
-    for i in range(max(n, 0)):
-        lo, hi = t_start + i * span, t_start + (i + 1) * span
-        m = (t >= lo - 1e-9) & (t < hi - 1e-9)
-        if m.sum() < 8:
-            continue
+    for lo, hi, m in windows(t, t_start, periods_per_window * period):
         Z, Zt = [], []
         for j in range(eta.shape[1]):
             _, a, p = harmonic_fit(t[m], eta[m, j], omega, 3)

@@ -44,9 +44,9 @@ def mean_current_profile(h5part: str | Path, x_range: tuple[float, float], z_top
                 continue
             g = f[key]
             t = float(g.attrs["TimeValue"])
-            w = int(np.floor((t - t_start) / span + 1e-9))
             if t < t_start - 1e-9:
                 continue
+            w = int(np.floor((t - t_start) / span + 1e-9))
             x, z, u, kind = g["x"][()], g["z"][()], g["u"][()], g["type"][()]
             sel = (kind == FLUID) & (x >= x_lo) & (x < x_hi) & (z < z_top)
             b = np.clip(np.searchsorted(edges, z[sel], side="right") - 1, 0, n_bins - 1)
@@ -54,9 +54,9 @@ def mean_current_profile(h5part: str | Path, x_range: tuple[float, float], z_top
             s = np.bincount(b, weights=u[sel], minlength=n_bins)
             with np.errstate(invalid="ignore", divide="ignore"):
                 sums.setdefault(w, []).append(np.where(n > 0, s / np.maximum(n, 1), np.nan))
-    windows = sorted(w for w in sums)
     # a window counts only when it is complete (the last one may be cut by the end of the run)
-    full = [w for w in windows if len(sums[w]) == max(len(v) for v in sums.values())]
+    per_window = max((len(v) for v in sums.values()), default=0)
+    full = sorted(w for w, v in sums.items() if len(v) == per_window)
     u = np.array([np.nanmean(np.array(sums[w]), axis=0) for w in full]).reshape(-1, n_bins)
     return {"t_mid": t_start + (np.array(full, float) + 0.5) * span,
             "z": 0.5 * (edges[1:] + edges[:-1]), "u": u}
