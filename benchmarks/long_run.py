@@ -89,7 +89,15 @@ def main(argv=None):
     ap.add_argument("--window", type=int, default=5, help="periods per window (default 5)")
     ap.add_argument("--bins", type=int, default=6, help="depth bins below the troughs (default 6)")
     a = ap.parse_args(argv)
-    out = analyse(a.run, a.window, a.bins)
+    if a.window < 1 or a.bins < 1:
+        ap.error(f"--window {a.window}, --bins {a.bins}: both must be >= 1")
+    missing = [n for n in ("sph_gauges.nc", "particles.h5part") if not (a.run / n).exists()]
+    if missing:
+        ap.error(f"run folder '{a.run}' lacks {', '.join(missing)} (an SPH run's --out DIR is expected)")
+    try:
+        out = analyse(a.run, a.window, a.bins)
+    except ValueError as exc:          # e.g. gauges a multiple of L/2 apart
+        ap.error(f"run folder '{a.run}': {exc}")
     print(f"{a.run}: windows of {a.window} periods from {out['t_start']:.1f} s; gauges {out['gauges_x']} m; "
           f"return current -M/h = {out['return_current_mm_s']:.2f} mm/s; "
           f"depth bins centred at {[round(z, 2) for z in out['z_bins']]} m above the bed")
