@@ -67,7 +67,11 @@ def main(argv: list[str] | None = None) -> int:
 def _load(args):
     from coupler.scene import load_scene
 
-    return load_scene(args.scene, args.overrides)
+    from coupler.coupled import check_kinematics_file
+
+    scene = load_scene(args.scene, args.overrides)
+    check_kinematics_file(scene)
+    return scene
 
 
 def cmd_check(args) -> int:

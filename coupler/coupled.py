@@ -117,10 +117,46 @@ def build_farfield_for_coupling(scene, out: Path | None):
     return model, writers
 
 
+def check_kinematics_file(scene) -> None:
+    """With ``coupling.transport = "file"``: the file must open as a kinematics.nc
+    (:class:`~coupler.sources.FileSource` layout), reach ``run.duration``, span the buffer
+    [inlet_x - W, inlet_x] in x and have its bed at ``-wave.depth``. Raises
+    :class:`~coupler.schema.SceneError` naming ``coupling.file`` otherwise; reads only the
+    coordinates, so ``check`` and ``run`` call it before any work."""
+    from coupler.schema import SceneError
+
+    c = scene.coupling
+    if c is None or c.transport != "file":
+        return
+    try:
+        src = FileSource(c.file)
+    except (OSError, ValueError, KeyError) as exc:
+        raise SceneError("coupling.file", c.file, f"a readable kinematics.nc with eta, u, w on (time, x, z) "
+                                                   f"({type(exc).__name__}: {exc})") from None
+    with src:
+        x, z, t_end = src.grid.x, src.grid.z, src.t_end
+    duration = scene.run.duration
+    if t_end < duration - 1e-9 * src.interval:
+        raise SceneError("coupling.file", c.file, f"records up to run.duration = {duration:g} s; "
+                                                   f"the file ends at t = {t_end:g} s")
+    x1 = x_offset(scene)
+    x0 = x1 - scene.sph.resolved_buffer_width
+    tol = 1e-9 * max(1.0, abs(x1))
+    if x.min() > x0 + tol or x.max() < x1 - tol:
+        raise SceneError("coupling.file", c.file,
+                         f"columns spanning the buffer x = {x0:.6g} .. {x1:.6g} m (far-field frame, "
+                         f"coupling.inlet_x = {x1:g}); the file holds x = {x.min():.6g} .. {x.max():.6g} m")
+    depth = scene.wave.depth
+    if abs(z[0] + depth) > 1e-6 * depth:
+        raise SceneError("coupling.file", c.file, f"its bed level z[0] = -wave.depth = {-depth:g} m; "
+                                                   f"the file has z[0] = {z[0]:g} m")
+
+
 def make_source(scene, out: Path | None, grid: InterfaceGrid):
     """The kinematics source the scene asks for (analytic, file, in-process)."""
     transport = scene.coupling.transport if scene.coupling is not None else None
     if transport == "file":
+        check_kinematics_file(scene)
         return FileSource(scene.coupling.file)
     if scene.farfield is None:
         ramp = scene.sph.ramp_periods * scene.wave.period

@@ -21,9 +21,12 @@ Every step, before the interaction:
    Du/Dt = du/dt + u du/dx + w du/dz of the interface kinematics at (x0, z_a), so the
    horizontal pressure gradient across x0 is the wave's and not the SPH fluid's own
    estimate (which carries its mean gradient into the buffer; README "A mean
-   circulation cell next to the inlet"). Needs frames up to t + interval / 2.
+   circulation cell next to the inlet"). Reads frames up to t + interval / 2 (one-sided
+   at the last frame of a finite source, a kinematics file).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -78,11 +81,14 @@ class InletUW(OpenBoundary):
 
     def material_acceleration(self, z, t: float) -> np.ndarray:
         """Du/Dt of the interface kinematics at (x0 = 0, z): centred differences in t
-        (half a source interval) and in x, z (dp / 2)."""
+        (half a source interval; one-sided at the source's first and last frames) and in
+        x, z (dp / 2)."""
         kin, e = self.kin, 0.5 * self.dp
         # half a source frame interval; kinematics without a source (test stubs): 0.5 ms
-        dt = 0.5 * getattr(getattr(kin, "source", None), "interval", 1e-3)
-        t_lo, t_hi = max(t - dt, 0.0), t + dt
+        source = getattr(kin, "source", None)
+        dt = 0.5 * getattr(source, "interval", 1e-3)
+        t_first, t_last = getattr(source, "t0", 0.0), getattr(source, "t_end", math.inf)
+        t_lo, t_hi = max(t - dt, t_first, 0.0), min(t + dt, max(t_last, t))
         zero = np.zeros_like(z)
         dudt = (kin.velocity(zero, z, t_hi)[0] - kin.velocity(zero, z, t_lo)[0]) / (t_hi - t_lo)
         # (x0, z), (+-e, z), (0, z +- e) in one call at t, the time the inlet's frame is cached for
