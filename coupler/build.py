@@ -86,7 +86,35 @@ def advice(scene, damping_reflection=None) -> list[str]:
                      "by +-1.1 deg; with it -0.06/+0.13 mm and -0.4/+0.3 deg); set farfield.long_wave_absorption = true")
     lines += damping_advice(scene, damping_reflection)
     lines += buffer_advice(scene)
+    lines += circulation_advice(scene)
     return lines
+
+
+#: Inlet UW with the extrapolated buffer density drives a mean circulation cell next to x0
+#: from this resolution (H/dp; measured at H/dp 4, not at 2) and run length (periods) on
+CIRCULATION_MIN_H_OVER_DP = 3.0
+CIRCULATION_MIN_PERIODS = 10.0
+
+
+def circulation_advice(scene) -> list[str]:
+    """A warning for long, fine Inlet UW runs with ``sph.buffer_density = "extrapolated"``:
+    the gradient term of the buffer's density carries the SPH fluid's own mean pressure
+    gradient next to x0 into the buffer, which drives a mean circulation cell past x0
+    (README, "A mean circulation cell next to the inlet")."""
+    sph, wave = scene.sph, scene.wave
+    if sph is None or wave is None or sph.inlet != "uw" or sph.buffer_density != "extrapolated":
+        return []
+    from coupler.coupled import target_wave
+
+    periods = scene.run.duration / target_wave(scene).period
+    if wave.height / sph.dp < CIRCULATION_MIN_H_OVER_DP or periods <= CIRCULATION_MIN_PERIODS:
+        return []
+    return [f"sph.buffer_density = 'extrapolated' with Inlet UW over {periods:.0f} periods at H/dp = "
+            f"{wave.height / sph.dp:.3g}: the buffer's density carries the fluid's own mean pressure gradient "
+            "next to x0 into the buffer and drives a mean circulation cell in the first metre past x0 (measured "
+            "on stokes2_intermediate at dp 0.02, mean velocity less the Stokes drift above / below mid-depth: "
+            "+4.7 / -3.7 mm/s at 34 s, +12.7 / -10.9 mm/s at 94 s; at dp 0.04 within 2.6 mm/s); "
+            "sph.buffer_density = 'wave_gradient' kept it at +1.0 / -0.4 mm/s at 34 s"]
 
 
 def buffer_gap(scene) -> dict | None:

@@ -81,14 +81,33 @@ def test_check_advises_a_wider_buffer_when_the_drift_gap_reaches_the_interface(c
         assert g["surface_drift"] == pytest.approx(u_surface, rel=0.03)
         assert g["travel"] == pytest.approx(u_surface * 98.0, rel=0.03)
         assert main(["check", scene, "--json"] + [a for s in sets for a in ("--set", s)]) == 0
-        (line,) = json.loads(capsys.readouterr().out)["advice"]
+        # 50 periods at dp 0.02 also draw the circulation advice (next test)
+        (line,) = [a for a in json.loads(capsys.readouterr().out)["advice"] if "circulation" not in a]
         assert "sph.buffer_width = 0.3 m" in line and "sph.refill = true" in line
         need = float(line.split("sph.buffer_width >= ")[1].split(" m")[0])
         assert need >= u_surface * 98.0 + 0.085 - 1e-9
-    sets = ["run.duration=100", "sph.analytic_frame=zero_mass_flux", "sph.buffer_width=0.6"]
+    sets = ["run.duration=100", "sph.analytic_frame=zero_mass_flux", "sph.buffer_width=0.6",
+            "sph.buffer_density=wave_gradient"]
     assert main(["check", scene, "--json"] + [a for s in sets for a in ("--set", s)]) == 0
     assert json.loads(capsys.readouterr().out)["advice"] == []
     assert buffer_gap(load_scene(scene, ["run.duration=100", "sph.refill=true"])) is None
+
+
+@pytest.mark.parametrize("sets, advised", [
+    ([], False),                                                    # 10 periods
+    (["run.duration=40"], True),                                    # 20 periods at H/dp 4
+    (["run.duration=40", "sph.dp=0.04"], False),                    # H/dp 2: no cell measured
+    (["run.duration=40", "sph.buffer_density=wave_gradient"], False),
+    (["run.duration=40", "sph.buffer_density=mirrored"], False),
+    (["run.duration=40", "sph.inlet=u"], False),
+])
+def test_check_advises_wave_gradient_density_for_long_fine_inlet_uw_runs(capsys, sets, advised):
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "stokes2_intermediate.toml")
+    assert main(["check", scene, "--json"] + [a for s in sets for a in ("--set", s)]) == 0
+    lines = [a for a in json.loads(capsys.readouterr().out)["advice"] if "circulation cell" in a]
+    assert len(lines) == int(advised)
+    if advised:
+        assert "over 20 periods at H/dp = 4" in lines[0] and "sph.buffer_density = 'wave_gradient'" in lines[0]
 
 
 def test_check_reports_damping_zone_reflection_and_advises_on_strong_ones(capsys):
