@@ -76,8 +76,13 @@ class Simulation:
             while m.time < self.stop_time - eps:
                 limit = self.stop_time - m.time
                 for sched, _ in self._scheduled() if self.align_outputs else ():
+                    # after _fire every schedule's next time is ahead by more than its own
+                    # tolerance, so land on it however close it is. (A margin of the stop
+                    # time's eps here once skipped an output that a step ended 4e-8..1e-7 s
+                    # short of, wrote it a step late, and made the step sequence depend on
+                    # run.duration.)
                     nt = sched.next_time()
-                    if nt > m.time + eps:
+                    if nt > m.time:
                         limit = min(limit, nt - m.time)
                 m.advance(limit)
                 self.steps += 1
