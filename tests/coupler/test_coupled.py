@@ -264,3 +264,22 @@ def test_report_writes_figures_and_table(inprocess_run, tmp_path, capsys):
     summary = json.loads((figs / "summary.json").read_text())
     assert all("_history" not in g for r in summary for g in r.get("gauges", []))   # arrays stay out
     assert main(["report", str(tmp_path / "missing")]) == 2
+
+
+@pytest.mark.mpi
+def test_mpi_far_field_frames_equal_the_in_process_ones_exactly(tmp_path):
+    """The in-process source once stepped dt - 1e-15 where the MPI rank's time loop steps
+    dt, which reset the far field's solver history: frames differed by 6e-13 m by 0.6 s
+    (1e-7 m later in the 20 s main job, and the SPH gauges by 1 mm). Far field only here
+    (the wave reaches the inlet after 3 s)."""
+    sets = ["--set", "sph.dp=0.05", "--set", "run.duration=0.6", "--quiet"]
+    assert main(["run", str(SCENE), "--out", str(tmp_path / "in")] + sets) == 0
+    r = run_mpi(["--out", str(tmp_path / "mpi"), "--set", "coupling.transport=mpi"] + sets)
+    assert r.returncode == 0, r.stderr[-3000:]
+    with xr.open_dataset(tmp_path / "mpi" / "kinematics.nc", engine="h5netcdf") as a, \
+            xr.open_dataset(tmp_path / "in" / "kinematics.nc", engine="h5netcdf") as b:
+        n = b.time.size          # the MPI rank runs on for the frames the SPH side may ask beyond the end
+        assert n >= 12
+        np.testing.assert_array_equal(a.time.values[:n], b.time.values)
+        for v in ("eta", "u", "w"):
+            np.testing.assert_array_equal(a[v].values[:n], b[v].values, err_msg=v)
