@@ -67,7 +67,11 @@ def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_co
     sampler = InProcessSource(model, grid, interval)
 
     def send_frame(m):
-        sender.send(sampler.frame(model.time).to_message(), index=round(sampler.index_of(model.time)))
+        # stamped with its schedule time t0 + n interval, as the in-process source stamps
+        # it, not the model's clock (a sum of steps, off by round-off): frames stamped
+        # 1e-15 s off made the SPH rank's time interpolation differ from an in-process run
+        n = round(sampler.index_of(model.time))
+        sender.send(sampler.frame(sampler.time_of(n)).to_message(), index=n)
 
     driver = FarfieldDriver(model)
     stop = scene.run.duration + _frames_needed_after(scene) * interval
