@@ -131,6 +131,10 @@ def cmd_run(args) -> int:
     scene = _load(args)
     out = Path(args.out) if args.out else Path("runs") / scene.name
     progress = scene.run.progress and not args.quiet
+    if scene.run.threads:   # on every rank of an MPI run too
+        import numba
+
+        numba.set_num_threads(min(scene.run.threads, numba.config.NUMBA_NUM_THREADS))
     if scene.coupling is not None and scene.coupling.transport == "mpi":
         return _run_mpi(scene, out, progress, args)
     return _run_scene(scene, out, progress, restart=args.restart)
@@ -167,10 +171,6 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
     from coupler.build import advice, build_simulation, plan
     from coupler.restart import attach_checkpoints, common_checkpoint_time, output_files, restore
 
-    if scene.run.threads:
-        import numba
-
-        numba.set_num_threads(min(scene.run.threads, numba.config.NUMBA_NUM_THREADS))
     for line in plan(scene):
         print(f"wavecouple: {line}", file=sys.stderr)
     for line in advice(scene):
