@@ -114,7 +114,7 @@ def circulation_advice(scene) -> list[str]:
             "next to x0 into the buffer and drives a mean circulation cell in the first metre past x0 (measured "
             "on stokes2_intermediate at dp 0.02, mean velocity less the Stokes drift above / below mid-depth: "
             "+4.7 / -3.7 mm/s at 34 s, +12.7 / -10.9 mm/s at 94 s; at dp 0.04 within 2.6 mm/s); "
-            "sph.buffer_density = 'wave_gradient' kept it at +1.0 / -0.4 mm/s at 34 s"]
+            "sph.buffer_density = 'wave_gradient' held it at about +2.5 / -1.5 mm/s from 44 s to 94 s"]
 
 
 def buffer_gap(scene) -> dict | None:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from coupler.output import TimeSeriesFile
-from coupler.schedules import TimeInterval
+from coupler.schedules import TimeInterval, step_toward
 from coupler.simulation import ModelDriver
 
 
@@ -31,7 +31,7 @@ class FarfieldDriver(ModelDriver):
     """Adapts a :class:`potential_flow.model.PotentialFlowModel` to the simulation loop."""
 
     def advance(self, dt_max: float) -> float:
-        dt = self.model.dt if dt_max >= self.model.dt * (1 - 1e-9) else dt_max
+        dt = step_toward(self.model.dt, dt_max)
         _injected_fault(self.model.iteration)
         self.model.time_step(dt)
         return dt

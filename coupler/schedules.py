@@ -5,6 +5,14 @@ import time as _time
 from dataclasses import dataclass, field
 
 
+def step_toward(dt: float, dt_max: float) -> float:
+    """The step a fixed-step model takes when at most ``dt_max`` is left to the next
+    scheduled time: its own ``dt`` wherever ``dt_max`` equals it up to round-off
+    (within 1e-9 dt), else ``dt_max``. A step of dt - 1e-15 would be a different step
+    (the far field restarts its solver history on a new dt)."""
+    return dt if dt_max >= dt * (1 - 1e-9) else dt_max
+
+
 @dataclass
 class TimeInterval:
     """Fires at t = 0, interval, 2 interval, ...; the loop shortens dt to land on them."""

@@ -21,6 +21,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from coupler.interface import InterfaceFrame, InterfaceGrid, extrapolate_profile
+from coupler.schedules import step_toward
 
 
 class KinematicsSource(ABC):
@@ -216,10 +217,10 @@ class InProcessSource(KinematicsSource):
     The model has attributes ``time``, ``dt``, a method ``time_step(dt)`` and
     samplers ``eta_at(x)`` and ``velocity_at(x, z) -> (u, w)`` (z above SWL; points
     above the surface get the surface value). ``frame(t)`` steps the model with
-    ``min(model.dt, t - model.time)`` (``model.dt`` where that is within 1e-9 of it) until
-    it reaches t (so frames fall exactly on the schedule; with ``interval`` a multiple of
-    dt no step is shortened) and samples
-    it. ``interval`` defaults to ``model.dt``; t0 is the model's time at construction.
+    :func:`~coupler.schedules.step_toward` ``(model.dt, t - model.time)`` until it
+    reaches t (so frames fall exactly on the schedule; with ``interval`` a multiple of
+    dt no step is shortened) and samples it. ``interval`` defaults to ``model.dt``; t0
+    is the model's time at construction.
     A time the model has already passed raises ValueError (the model cannot go back).
     """
 
@@ -232,12 +233,10 @@ class InProcessSource(KinematicsSource):
         if t < m.time - tol:
             raise ValueError(f"requested t={t} is before the far-field model's time {m.time}")
         while m.time < t - tol:
-            # a full step wherever t is a step away up to round-off, as the time loop's
-            # far-field driver does (FarfieldDriver.advance): a step of dt - 1e-15 once
-            # reset the far field's solver history, so in-process frames differed from
-            # the MPI rank's by ~1e-7 m
-            left = t - m.time
-            m.time_step(m.dt if left >= m.dt * (1 - 1e-9) else left)
+            # the step rule of the time loop's far-field driver (FarfieldDriver.advance):
+            # a step of dt - 1e-15 here once made in-process frames differ from the MPI
+            # rank's by ~1e-7 m
+            m.time_step(step_toward(m.dt, t - m.time))
         g = self.grid
         eta = np.asarray(m.eta_at(g.x), float)
         X, Z = g.nodes()

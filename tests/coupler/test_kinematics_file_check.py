@@ -35,8 +35,8 @@ def _grid():
     return interface_grid_for(load_scene(SCENE, BASE + ["coupling.file=unused.nc"]))
 
 
-def _refused(capsys, path, *needles, command="check"):
-    code = main([command, str(SCENE)] + _sets([f"coupling.file={path}"]))
+def _refused(capsys, path, *needles):
+    code = main(["check", str(SCENE)] + _sets([f"coupling.file={path}"]))
     err = capsys.readouterr().err
     assert code == 2 and "coupling.file" in err and str(path) in err, err
     for n in needles:
