@@ -39,9 +39,12 @@ CONTROL_CFL_FACTOR = 1.0005
 
 
 def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current",
-           control: bool = False) -> dict[str, dict]:
+           control: bool = False, sph_start: float | None = None) -> dict[str, dict]:
     """The analytic and far-field scenes; with ``control`` also the analytic scene with its
-    CFL number x 1.0005 (the SPH noise floor of the comparison: same physics, other steps)."""
+    CFL number x 1.0005 (the SPH noise floor of the comparison: same physics, other steps).
+    With ``sph_start`` the far field runs alone until then and its kinematics are ramped in
+    at the inlet over the analytic source's ``sph.ramp_periods`` (``coupling.sph_start``,
+    ``coupling.ramp_periods``); its run lasts ``sph_start + duration``."""
     ref = tomllib.loads(REFERENCE.read_text())
     ref["run"].update(duration=duration, progress=False)
     ref["sph"].update(dp=dp, inlet=inlet)
@@ -50,6 +53,10 @@ def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current",
     for sec in ("farfield", "coupling", "gauges"):
         ff[sec] = coupled[sec]
     ff["coupling"] = {**coupled["coupling"], "transport": "inprocess"}
+    if sph_start is not None:
+        sph_start = phase_matched_start(ff, sph_start)
+        ff["coupling"].update(sph_start=sph_start, ramp_periods=float(ref["sph"].get("ramp_periods", 2.0)))
+        ff["run"] = {**ff["run"], "duration": float(sph_start) + duration}
     if frame != "zero_current":
         ref["sph"]["analytic_frame"] = frame
     out = {"analytic": ref, "farfield": ff}
@@ -58,6 +65,24 @@ def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current",
         ctl["sph"]["cfl"] = ctl["sph"].get("cfl", 0.2) * CONTROL_CFL_FACTOR
         out["control"] = ctl
     return out
+
+
+def phase_matched_start(ff: dict, at_least: float) -> float:
+    """The first time >= ``at_least``, on the gauges' output grid, at which the far field's
+    wave at the inlet (far-field x = coupling.inlet_x) has the phase the analytic source's
+    wave has at the inlet at t = 0 (x = 0 there): S = inlet_x / c + n T. Both runs then ramp
+    the same stretch of the wave in, so their start-up transients (the free harmonics and
+    the set-down that a ramp releases) line up when the series are aligned on the wave."""
+    from coupler.coupled import target_wave
+    from coupler.scene import scene_from_dict
+
+    scene = scene_from_dict({k: dict(v) for k, v in ff.items()})
+    wave = target_wave(scene)
+    T, c = wave.period, wave.length / wave.period
+    base = float(ff["coupling"]["inlet_x"]) / c
+    n = np.ceil((at_least - base) / T - 1e-9)
+    step = float(ff["run"].get("output_interval", 0.05))
+    return float(np.round((base + n * T) / step) * step)
 
 
 def compare(dirs: dict[str, Path]) -> list[dict]:
@@ -73,9 +98,15 @@ def compare(dirs: dict[str, Path]) -> list[dict]:
     an, ff = data["analytic"], data["farfield"]
     scene = _scene_of(ff)
     wave = _wave_from_scene(scene)
+    # a far field ramped in at the inlet from coupling.sph_start is compared from there:
+    # its time axis is shifted back by sph_start
+    c = scene.get("coupling") or {}
+    shift = float(c["sph_start"]) if c.get("sph_start") is not None and c.get("ramp_periods", 0) > 0 else 0.0
+    ff = ff.assign_coords(time=ff["time"].values - shift)
     # the later of the two developed starts: the far field's wave also crosses its tank
     t0a, _ = developed_start(_scene_of(an), wave, sph_gauges=True)
     t0f, off = developed_start(scene, wave, sph_gauges=True)
+    t0f -= shift
     # outputs land on the first SPH step at or after each output time (a few 1e-4 s late
     # at most), so both series are interpolated onto the nominal output times
     t = ff["time"].values
@@ -133,6 +164,12 @@ def main(argv=None) -> int:
     ap.add_argument("--control", action="store_true",
                     help="also run the analytic scene with its CFL number x 1.0005 and compare it with "
                          "the analytic run the same way: the noise floor of the metric")
+    ap.add_argument("--sph-start", type=float, default=None, metavar="S",
+                    help="spin the far field up alone to S seconds (or a little after, where its wave at the "
+                         "inlet has the analytic wave's phase at t = 0), then ramp its kinematics in at the "
+                         "inlet as the analytic source ramps its wave (coupling.sph_start, coupling.ramp_periods)")
+    ap.add_argument("--parallel", action="store_true",
+                    help="run the scenes at once, the cores split between them (NUMBA_NUM_THREADS)")
     ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
                     help="only compare DIR/analytic and DIR/farfield of an earlier --keep run")
     args = ap.parse_args(argv)
@@ -151,25 +188,60 @@ def main(argv=None) -> int:
             kept = json.loads(ds.attrs["scene"])
         args.dp, args.duration, args.inlet = kept["sph"]["dp"], kept["run"]["duration"], kept["sph"]["inlet"]
         args.analytic_frame = kept["sph"].get("analytic_frame", "zero_current")
+        with xr.open_dataset(dirs["farfield"] / "sph_gauges.nc", engine="h5netcdf") as ds:
+            args.sph_start = (json.loads(ds.attrs["scene"]).get("coupling") or {}).get("sph_start")
         return report(compare(dirs), args, walls, dirs)
     base = args.keep or Path(tempfile.mkdtemp(prefix="wc_source_"))
-    dirs, walls = {}, {}
-    for name, data in scenes(args.dp, args.duration, args.inlet, args.analytic_frame, args.control).items():
+    base.mkdir(parents=True, exist_ok=True)
+    dirs, walls, todo = {}, {}, {}
+    for name, data in scenes(args.dp, args.duration, args.inlet, args.analytic_frame, args.control,
+                             args.sph_start).items():
         out = base / name
         path = base / f"{name}.toml"
+        dirs[name] = out
         if (out / "run_info.json").is_file() and path.is_file() and path.read_text() == dump_toml(data):
             print(f"{name}: reusing the finished run in {out} (same scene)")
         else:
-            r = run_cli(["run", str(write_scene(data, path)), "--out", str(out), "--quiet"])
+            todo[name] = ["run", str(write_scene(data, path)), "--out", str(out), "--quiet"]
+    if args.parallel and len(todo) > 1:
+        failed = run_concurrently(todo)
+    else:
+        failed = {}
+        for name, cli in todo.items():
+            r = run_cli(cli)
             if r["rc"] != 0:
-                print(f"{name}: exit {r['rc']}\n{r['stderr'][-2000:]}")
-                return 1
-        dirs[name] = out
+                failed[name] = r
+                break
+    for name, r in failed.items():
+        print(f"{name}: exit {r['rc']}\n{r['stderr'][-2000:]}")
+    if failed:
+        return 1
+    for name, out in dirs.items():
         walls[name] = json.loads((out / "run_info.json").read_text())["wall_time_s"]
     control = None
     if "control" in dirs:
         control = compare({"analytic": dirs["analytic"], "farfield": dirs.pop("control")})
     return report(compare(dirs), args, walls, dirs, control)
+
+
+def run_concurrently(todo: dict[str, list[str]]) -> dict[str, dict]:
+    """Start every ``wavecouple`` command at once, the machine's cores split evenly
+    between them (at least one thread each); returns the failed ones."""
+    import os
+    import subprocess
+
+    from _common import BIN
+
+    threads = max(1, (os.cpu_count() or 1) // len(todo))
+    env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
+    procs = {name: subprocess.Popen([str(BIN / "wavecouple")] + cli, env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True) for name, cli in todo.items()}
+    failed = {}
+    for name, p in procs.items():
+        _, err = p.communicate()
+        if p.returncode != 0:
+            failed[name] = {"rc": p.returncode, "stderr": err}
+    return failed
 
 
 def report(rows, args, walls, dirs, control=None) -> int:
@@ -194,7 +266,8 @@ def report(rows, args, walls, dirs, control=None) -> int:
         print_table(control, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("amplitude_ratio", "{:.4f}"),
                               ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}"),
                               ("rms_diff_over_H", "{:.4f}")])
-    path = write_json("source_equivalence", {"analytic_frame": frame, "dp": args.dp, "duration": args.duration, "inlet": args.inlet,
+    name = "source_equivalence" if getattr(args, "sph_start", None) is None else "source_equivalence_spun_up"
+    path = write_json(name, {"analytic_frame": frame, "sph_start": getattr(args, "sph_start", None), "dp": args.dp, "duration": args.duration, "inlet": args.inlet,
                                              "rows": rows, "within_2_percent": ok,
                                              "first_harmonic_within_2_percent": ok_harmonic,
                                              "wave_band_within_2_percent": ok_band, "wall_s": walls,

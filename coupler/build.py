@@ -9,8 +9,9 @@
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
+
+import numpy as np
 
 
 def plan(scene) -> list[str]:
@@ -35,7 +36,13 @@ def plan(scene) -> list[str]:
                          else f"inlet '{scene.sph.inlet}' with a {src}")
             from coupler.coupled import arrival_threshold, waits_for_arrival
 
-            if waits_for_arrival(scene):
+            c = scene.coupling
+            if waits_for_arrival(scene) and c is not None and c.sph_start is not None:
+                ramp = (f", the far field's kinematics ramped in over {c.ramp_periods:g} periods"
+                        if c.ramp_periods > 0 else " (unramped: set coupling.ramp_periods to blend the "
+                                                   "far field's wave in from rest)")
+                lines.append(f"SPH at rest until t = {c.sph_start:g} s (coupling.sph_start){ramp}")
+            elif waits_for_arrival(scene):
                 from coupler.cost import estimated_sph_start
 
                 t = estimated_sph_start(scene)
@@ -87,6 +94,7 @@ def advice(scene, damping_reflection=None) -> list[str]:
     lines += damping_advice(scene, damping_reflection)
     lines += buffer_advice(scene)
     lines += circulation_advice(scene)
+    lines += interface_spacing_advice(scene)
     return lines
 
 
@@ -115,6 +123,37 @@ def circulation_advice(scene) -> list[str]:
             "on stokes2_intermediate at dp 0.02, mean velocity less the Stokes drift above / below mid-depth: "
             "+4.7 / -3.7 mm/s at 34 s, +12.7 / -10.9 mm/s at 94 s; at dp 0.04 within 2.6 mm/s); "
             "sph.buffer_density = 'wave_gradient' held it at about +2.5 / -1.5 mm/s from 44 s to 94 s"]
+
+
+INTERFACE_LOSS_ADVICE = 0.005
+
+
+def interface_spacing_advice(scene) -> list[str]:
+    """A warning where the interface columns of a far-field source are so far apart that the
+    coupler's linear interpolation between them, (1 - t) f(x_i) + t f(x_i+1), visibly weakens the
+    wave in the buffer: for f = cos(kx) its shortfall midway is 1 - cos(k dx / 2) ~ (k dx)^2 / 8,
+    1.9 % at the far field's 16 points per wavelength. Measured on coupled_stokes2 (dp 0.04, far
+    field spun up to 16 s and ramped in): the SPH gauges' first harmonic came out 1.6-1.8 % below
+    the analytic-source run's with the far-field dx, while the far field's own gauges were within
+    0.02 % of the target."""
+    sph, wave, c = scene.sph, scene.wave, scene.coupling
+    if sph is None or wave is None or sph.inlet == "none" or scene.farfield is None:
+        return []
+    if c is not None and c.transport == "file":
+        return []
+    from coupler.coupled import interface_grid_for
+
+    x = interface_grid_for(scene).x
+    dx = float(np.max(np.diff(x))) if x.size > 1 else 0.0
+    k = 2 * math.pi / scene.wavelength
+    loss = 1 - math.cos(0.5 * k * dx)
+    if loss <= INTERFACE_LOSS_ADVICE:
+        return []
+    fine = scene.wavelength / 64
+    return [f"interface columns {dx:.3g} m apart (coupling.interface_dx = "
+            f"{'far-field dx' if c is None or c.interface_dx is None else c.interface_dx}): linear interpolation "
+            f"between them weakens the wave in the buffer by up to {100 * loss:.2g} % of its amplitude; "
+            f"coupling.interface_dx = {fine:.3g} (L/64) loses {100 * (1 - math.cos(0.5 * k * fine)):.2g} %"]
 
 
 def buffer_gap(scene) -> dict | None:

@@ -87,12 +87,17 @@ def neighbour_factor(sph) -> float:
 def estimated_sph_start(scene) -> float:
     """When an SPH subdomain that waits for the far field's wave (``coupling.arrival_threshold``)
     should start: half the far-field ramp plus the travel from the generation zone's end to
-    the inlet at the linear group velocity, c_g = c (1 + 2kh / sinh 2kh) / 2. On
+    the inlet at the linear group velocity, c_g = c (1 + 2kh / sinh 2kh) / 2
+    (``coupling.sph_start`` where the scene sets it). On
     ``coupled_stokes2`` this gives 3.4 s; the run measured 3.25 s (1 % of H/2 at the
     interface). Zero where the SPH does not wait or the far field's layout is unknown."""
     from coupler.coupled import waits_for_arrival
 
-    if scene.farfield is None or not waits_for_arrival(scene) or scene.farfield.boundary == "periodic":
+    if not waits_for_arrival(scene):
+        return 0.0
+    if scene.coupling is not None and scene.coupling.sph_start is not None:
+        return float(scene.coupling.sph_start)
+    if scene.farfield is None or scene.farfield.boundary == "periodic":
         return 0.0
     lay = scene.farfield_layout()
     L, T = lay["wavelength"], scene.wave.period

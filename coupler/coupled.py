@@ -180,6 +180,11 @@ def attach_inlet(scene, model, out: Path | None, source=None):
     grid = interface_grid_for(scene)
     if source is None:
         source = make_source(scene, out, grid)
+    c = scene.coupling
+    if c is not None and c.sph_start is not None and c.ramp_periods > 0:
+        from coupler.sources import RampedSource
+
+        source = RampedSource(source, c.sph_start, c.ramp_periods * scene.wave.period)
     kin = make_kinematics(scene, source)
     wave = target_wave(scene)
     make_inlet(model, scene.sph, kin, wave)
@@ -195,15 +200,29 @@ def arrival_threshold(scene) -> float:
 
 
 def waits_for_arrival(scene) -> bool:
-    """Whether the SPH subdomain idles until the far field's wave reaches its inlet:
-    a far-field or file source and ``coupling.arrival_threshold`` > 0 (an analytic
-    source ramps up at the inlet from t = 0, so there is nothing to wait for)."""
+    """Whether the SPH subdomain idles while the far field runs: a far-field or file
+    source with ``coupling.sph_start`` set or ``coupling.arrival_threshold`` > 0 (an
+    analytic source ramps up at the inlet from t = 0, so there is nothing to wait for)."""
     if scene.sph is None or scene.sph.inlet == "none" or scene.wave is None:
         return False
     c = scene.coupling
     if scene.farfield is None and (c is None or c.transport != "file"):
         return False
+    if c is not None and c.sph_start is not None:
+        return True
     return arrival_threshold(scene) > 0.0
+
+
+def fixed_sph_start(scene) -> float | None:
+    """``coupling.sph_start`` where the scene sets it (None: the arrival rule)."""
+    c = scene.coupling
+    return None if c is None or c.sph_start is None else float(c.sph_start)
+
+
+def sph_start_time(scene, kin) -> float:
+    """When the SPH subdomain starts: ``coupling.sph_start``, else :func:`start_on_arrival`."""
+    t = fixed_sph_start(scene)
+    return start_on_arrival(scene, kin) if t is None else t
 
 
 def start_on_arrival(scene, kin) -> float:
@@ -229,15 +248,19 @@ def start_on_arrival(scene, kin) -> float:
 def write_drift_file(scene, out: Path) -> None:
     from coupler.drift import measure_drift, write_drift
 
+    from coupler.report import developed_start
+
     sph = scene.sph
     wave = target_wave(scene)
-    ramp = (scene.farfield.ramp_periods if scene.farfield is not None else sph.ramp_periods) * wave.period
-    if scene.farfield is not None:
-        # a far field's developed wave first crosses its tank to the inlet (as in
-        # coupler.report.developed_start); before that the buffer sees the ramp's front
+    # a far field's developed wave first crosses its tank to the inlet, or it is ramped
+    # in at the inlet from coupling.sph_start (coupler.report.developed_start); before
+    # that the buffer sees the ramp's front
+    t_dev, off = developed_start(scene.to_dict(), wave, sph_gauges=True)
+    if off:
         from coupler.drift import group_velocity
 
-        ramp += x_offset(scene) / group_velocity(wave)
+        t_dev += off / group_velocity(wave)
+    ramp = t_dev - 0.5 * wave.period
     x_end = sph.tank_length - sph.damping_length
     drift = measure_drift(out / "particles.h5part", wave, x0=0.0, water_depth=sph.water_depth,
                           ramp_time=ramp + 2 * wave.period, x_end=x_end)

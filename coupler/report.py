@@ -69,9 +69,18 @@ def developed_start(scene: dict, wave, sph_gauges: bool) -> tuple[float, float]:
     else:
         ramp = ff.get("ramp_periods", 2.0)
     offset = 0.0
+    coupling = scene.get("coupling") or {}
     if sph_gauges and ff:
-        offset = float((scene.get("coupling") or {}).get("inlet_x") or 2 * wave.length)
-    return (ramp + 0.5) * wave.period, offset
+        offset = float(coupling.get("inlet_x") or 2 * wave.length)
+    t0 = (ramp + 0.5) * wave.period
+    start, inlet_ramp = coupling.get("sph_start"), coupling.get("ramp_periods", 0.0)
+    if sph_gauges and start is not None and inlet_ramp > 0:
+        # the far field's kinematics are ramped in at the inlet from coupling.sph_start:
+        # the later of that ramp's developed wave and the far field's own
+        t_inlet = float(start) + (inlet_ramp + 0.5) * wave.period
+        if t_inlet >= t0 + offset / group_velocity(wave):
+            return t_inlet, 0.0
+    return t0, offset
 
 
 def run_summary(d: Path, keep_history: bool = False) -> dict:

@@ -101,6 +101,13 @@ class CouplingSection(Section):
                                       doc="far-field or file source: the SPH subdomain starts (at rest) "
                                           "when |eta| at the interface first reaches this fraction of H/2; "
                                           "0 starts it with the far field at t = 0")
+    sph_start: float | None = option(None, ge=0.0, units="s",
+                                     doc="far-field or file source: the SPH subdomain starts (at rest) at this "
+                                         "time instead of on the wave's arrival (arrival_threshold)")
+    ramp_periods: float = option(0.0, ge=0.0,
+                                 doc="with sph_start: the interface kinematics blend in from rest over this "
+                                     "many wave periods from sph_start, as an analytic source ramps its wave "
+                                     "(sph.ramp_periods); 0 hands them over unramped")
 
 
 SECTIONS: dict[str, type[Section]] = {
@@ -259,6 +266,14 @@ def _validate_scene(s: Scene) -> None:
         if s.farfield is None and c.transport in ("inprocess", "mpi"):
             raise SceneError("coupling.transport", c.transport,
                              "'inprocess' and 'mpi' need a [farfield]; remove [coupling] for an analytic source")
+        if c.ramp_periods > 0 and c.sph_start is None:
+            raise SceneError("coupling.ramp_periods", c.ramp_periods,
+                             "0 unless coupling.sph_start is set (the ramp starts there)")
+        if c.sph_start is not None and not c.sph_start < s.run.duration:
+            raise SceneError("coupling.sph_start", c.sph_start, f"< run.duration = {s.run.duration:g} s")
+        if c.sph_start is not None and s.farfield is None and c.transport != "file":
+            raise SceneError("coupling.sph_start", c.sph_start,
+                             "unset with an analytic source (it ramps from t = 0: sph.ramp_periods)")
     if s.sph is not None:
         _validate_sph(s)
 

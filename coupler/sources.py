@@ -11,7 +11,9 @@ t0 + n * interval. Implementations:
   far-field run (layout in its docstring; :func:`write_kinematics` writes it);
 * :class:`InProcessSource`: a far-field model object stepped forward on demand;
 * :class:`ReceivedSource`: frames that arrive from a transport (base of an MPI
-  source: a subclass implements :meth:`ReceivedSource.receive`).
+  source: a subclass implements :meth:`ReceivedSource.receive`);
+* :class:`RampedSource`: any of these blended in from rest from a start time
+  (``coupling.sph_start`` with ``coupling.ramp_periods``).
 """
 from __future__ import annotations
 
@@ -272,3 +274,53 @@ class ReceivedSource(KinematicsSource):
             self._newest = f.time
             self._pending[round(self.index_of(f.time))] = f
         return self._pending.pop(n)
+
+
+def ramp_factor(t: float, start: float, ramp: float) -> float:
+    """r(t) = (1 - cos(pi (t - start) / ramp)) / 2 on [start, start + ramp], 0 before,
+    1 after (the ramp of :class:`AnalyticSource`, moved to ``start``)."""
+    s = t - start
+    if s <= 0.0:
+        return 0.0 if ramp > 0 else 1.0
+    if ramp <= 0 or s >= ramp:
+        return 1.0
+    return 0.5 * (1 - math.cos(math.pi * s / ramp))
+
+
+class RampedSource(KinematicsSource):
+    """Another source's frames blended in from rest: eta, u, w and the surface velocities
+    are multiplied by :func:`ramp_factor` ``(t, start, ramp)``, as an analytic source
+    ramps its wave from t = 0.
+
+    A far field spun up to ``start`` then hands the SPH inlet its developed wave train
+    with the same start-up as the analytic source's, instead of the wave front with its
+    set-down precursor and dispersive tail. The ramped surface r * eta sets the dummy
+    nodes. Nodes that it wets above the source's own surface (under a trough, where
+    r * eta > eta) take r times the source's surface velocity: the source has no value
+    there, and the surface value is what the ``surface`` dummy mode would give them.
+    """
+
+    def __init__(self, inner: KinematicsSource, start: float, ramp: float):
+        super().__init__(inner.grid, inner.interval, inner.t0, inner.t_end)
+        if not ramp > 0:
+            raise ValueError(f"ramp must be > 0 s, got {ramp}")
+        self.inner, self.start, self.ramp = inner, float(start), float(ramp)
+
+    def time_of(self, n: int) -> float:
+        return self.inner.time_of(n)
+
+    def index_of(self, t: float) -> float:
+        return self.inner.index_of(t)
+
+    def frame(self, t: float) -> InterfaceFrame:
+        f = self.inner.frame(t)
+        r = ramp_factor(t, self.start, self.ramp)
+        if r == 1.0:
+            return f
+        us, ws = f.u_surf, f.w_surf
+        if us is None:
+            us, ws = _surface_by_extrapolation(self.grid.z, f.eta, f.u, f.w)
+        eta = r * f.eta
+        u = np.where(np.isnan(f.u), us[:, None], f.u)
+        w = np.where(np.isnan(f.w), ws[:, None], f.w)
+        return self._raw(f.time, eta, r * u, r * w, r * us, r * ws)

@@ -108,7 +108,7 @@ def sph_outputs(driver: SPHDriver, scene, out: Path, target=None):
 
 def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
     """Simulation of an SPH scene; with ``sph.inlet`` the kinematics come from the scene's source."""
-    from coupler.coupled import attach_inlet, start_on_arrival, waits_for_arrival
+    from coupler.coupled import attach_inlet, fixed_sph_start, sph_start_time, waits_for_arrival
     from coupler.simulation import Simulation
     from sph.model import SPHModel
 
@@ -151,9 +151,14 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
     if waits:
         def wait_for_wave(mm):
             if getattr(model, "start_time", None) is None:   # a fresh start (a restart has it checkpointed)
-                model.time = model.start_time = start_on_arrival(scene, kin)
-                print(f"wavecouple: SPH starts at t = {model.time:g} s, when the far-field wave reaches "
-                      f"the inlet (coupling.arrival_threshold)", file=sys.stderr)
+                model.time = model.start_time = sph_start_time(scene, kin)
+                if fixed_sph_start(scene) is not None:
+                    why = "coupling.sph_start"
+                    if scene.coupling.ramp_periods > 0:
+                        why += f", kinematics ramped in over {scene.coupling.ramp_periods:g} periods"
+                else:
+                    why = "when the far-field wave reaches the inlet (coupling.arrival_threshold)"
+                print(f"wavecouple: SPH starts at t = {model.time:g} s, {why}", file=sys.stderr)
 
         sim.on_start.append(wait_for_wave)
     return sim, lambda s: driver.final_summary(s.wall_time, s.steps)

@@ -268,3 +268,21 @@ def test_check_advises_against_sigma_stencils_spanning_the_column(capsys):
     assert main(["check", scene, "--json", "--set", "farfield.order=8", "--set", "farfield.boundary=periodic",
                  "--set", "farfield.length=1.0", "--set", "farfield.initial=wave"]) == 0
     assert json.loads(capsys.readouterr().out)["advice"] == []
+
+
+def test_check_advises_finer_interface_columns_than_the_far_field_dx(capsys):
+    """Linear interpolation of cos(kx) between columns dx apart falls short by
+    1 - cos(k dx / 2) midway (closed form). The scene's L/64 columns (0.08 % short) draw no
+    advice; the issue's default, the far-field dx (L/16), gives 0.27 m columns over the
+    buffer (1.3 %) and the advice names the key and the closed-form loss."""
+    import math
+
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "coupled_stokes2.toml")
+    assert main(["check", scene, "--json"]) == 0
+    assert not [a for a in json.loads(capsys.readouterr().out)["advice"] if "interface columns" in a]
+    assert main(["check", scene, "--json", "--set", "coupling.interface_dx=0.3266"]) == 0
+    (line,) = [a for a in json.loads(capsys.readouterr().out)["advice"] if "interface columns" in a]
+    dx = float(line.split("interface columns ")[1].split(" m apart")[0])
+    assert 0.25 < dx <= 0.3266
+    loss = 1 - math.cos(math.pi * dx / 5.2255)
+    assert f"by up to {100 * loss:.2g} %" in line and "coupling.interface_dx" in line
