@@ -1,6 +1,14 @@
 """The far field as the inlet's source against the analytic source, like for like.
 
     python benchmarks/source_equivalence.py [--dp 0.04] [--duration 16] [--inlet uw]
+        [--sph-start 16] [--set coupling.exchange_interval=0.02] [--control [--control-factor 1.05]]
+        [--parallel] [--keep DIR]
+
+With ``--sph-start`` the far field runs alone until then (moved to the first matching wave
+phase) and its kinematics are ramped in at the inlet as the analytic source ramps its wave;
+its series are compared from that start. ``--control`` adds the analytic scene with its CFL
+number scaled: with 1.05 that is another, equally valid SPH run of the same physics, whose
+difference from the analytic run is the spread any second run shows.
 
 Runs the reference case (``configs/stokes2_intermediate.toml``: analytic raschii
 source) and the same SPH flume fed by the far field in-process (the ``[farfield]``,
@@ -15,7 +23,7 @@ analytic run by the phase difference of the two runs' own targets (the inlet sit
 another phase of the far field's wave, which is also the closed flume's
 zero-mass-flux wave). Criterion (issue 4): the
 series agree within 2 %. Prints a table, writes
-``benchmarks/results/source_equivalence.json``.
+``benchmarks/results/source_equivalence[_spun_up]_dp<dp>[_<sets>].json``.
 """
 from __future__ import annotations
 
@@ -39,16 +47,23 @@ CONTROL_CFL_FACTOR = 1.0005
 
 
 def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current",
-           control: bool = False, sph_start: float | None = None) -> dict[str, dict]:
+           control: bool = False, sph_start: float | None = None, sets: tuple[str, ...] = (),
+           control_factor: float = CONTROL_CFL_FACTOR) -> dict[str, dict]:
     """The analytic and far-field scenes; with ``control`` also the analytic scene with its
     CFL number x 1.0005 (the SPH noise floor of the comparison: same physics, other steps).
     With ``sph_start`` the far field runs alone until then and its kinematics are ramped in
     at the inlet over the analytic source's ``sph.ramp_periods`` (``coupling.sph_start``,
-    ``coupling.ramp_periods``); its run lasts ``sph_start + duration``."""
-    ref = tomllib.loads(REFERENCE.read_text())
+    ``coupling.ramp_periods``); its run lasts ``sph_start + duration``. ``sets`` are
+    ``KEY=VALUE`` overrides applied to both scenes (``wave.theory=fenton``); those of
+    ``[farfield]``, ``[coupling]`` and ``[gauges]`` to the far-field scene only."""
+    from coupler.scene import apply_overrides
+
+    far_only = ("farfield", "coupling", "gauges")   # sections the analytic scene has not
+    ref = apply_overrides(tomllib.loads(REFERENCE.read_text()),
+                          [a for a in sets if a.split(".", 1)[0] not in far_only])
     ref["run"].update(duration=duration, progress=False)
     ref["sph"].update(dp=dp, inlet=inlet)
-    coupled = tomllib.loads(COUPLED.read_text())
+    coupled = apply_overrides(tomllib.loads(COUPLED.read_text()), sets)
     ff = {k: dict(v) for k, v in ref.items()}
     for sec in ("farfield", "coupling", "gauges"):
         ff[sec] = coupled[sec]
@@ -62,7 +77,7 @@ def scenes(dp: float, duration: float, inlet: str, frame: str = "zero_current",
     out = {"analytic": ref, "farfield": ff}
     if control:
         ctl = {k: dict(v) for k, v in ref.items()}
-        ctl["sph"]["cfl"] = ctl["sph"].get("cfl", 0.2) * CONTROL_CFL_FACTOR
+        ctl["sph"]["cfl"] = ctl["sph"].get("cfl", 0.2) * control_factor
         out["control"] = ctl
     return out
 
@@ -168,8 +183,13 @@ def main(argv=None) -> int:
                     help="spin the far field up alone to S seconds (or a little after, where its wave at the "
                          "inlet has the analytic wave's phase at t = 0), then ramp its kinematics in at the "
                          "inlet as the analytic source ramps its wave (coupling.sph_start, coupling.ramp_periods)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a key in both scenes (repeatable), e.g. --set wave.theory=fenton")
     ap.add_argument("--parallel", action="store_true",
                     help="run the scenes at once, the cores split between them (NUMBA_NUM_THREADS)")
+    ap.add_argument("--control-factor", type=float, default=CONTROL_CFL_FACTOR, metavar="F",
+                    help=f"--control multiplies the analytic scene's CFL number by F (default {CONTROL_CFL_FACTOR}: "
+                         "a round-off-sized change; 1.05 gives another, equally valid run of the same physics)")
     ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
                     help="only compare DIR/analytic and DIR/farfield of an earlier --keep run")
     args = ap.parse_args(argv)
@@ -195,10 +215,12 @@ def main(argv=None) -> int:
     base.mkdir(parents=True, exist_ok=True)
     dirs, walls, todo = {}, {}, {}
     for name, data in scenes(args.dp, args.duration, args.inlet, args.analytic_frame, args.control,
-                             args.sph_start).items():
+                             args.sph_start, tuple(args.sets), args.control_factor).items():
         out = base / name
         path = base / f"{name}.toml"
         dirs[name] = out
+        if name == "farfield" and args.sph_start is not None:   # record the phase-matched start used
+            args.sph_start_requested, args.sph_start = args.sph_start, data["coupling"]["sph_start"]
         if (out / "run_info.json").is_file() and path.is_file() and path.read_text() == dump_toml(data):
             print(f"{name}: reusing the finished run in {out} (same scene)")
         else:
@@ -262,17 +284,24 @@ def report(rows, args, walls, dirs, control=None) -> int:
     print(f"within 2 %: series {ok}, first harmonic {ok_harmonic}, wave band {ok_band}; "
           f"SPH wall time analytic {walls['analytic']:.0f} s, far field {walls['farfield']:.0f} s")
     if control is not None:
-        print(f"\nnoise floor: the analytic run against itself with the CFL number x {CONTROL_CFL_FACTOR}")
+        print(f"\nnoise floor: the analytic run against itself with the CFL number x {args.control_factor}")
         print_table(control, [("x", "{:.3f}"), ("window_s", "{:.1f}"), ("amplitude_ratio", "{:.4f}"),
                               ("phase_diff_deg", "{:.2f}"), ("max_diff_over_H", "{:.4f}"),
                               ("rms_diff_over_H", "{:.4f}")])
     name = "source_equivalence" if getattr(args, "sph_start", None) is None else "source_equivalence_spun_up"
-    path = write_json(name, {"analytic_frame": frame, "sph_start": getattr(args, "sph_start", None), "dp": args.dp, "duration": args.duration, "inlet": args.inlet,
-                                             "rows": rows, "within_2_percent": ok,
-                                             "first_harmonic_within_2_percent": ok_harmonic,
-                                             "wave_band_within_2_percent": ok_band, "wall_s": walls,
-                                             "noise_floor_rows": control,
-                                             "runs": {k: str(v) for k, v in dirs.items()}})
+    name += f"_dp{args.dp:g}"
+    if getattr(args, "sets", None):
+        name += "_" + "_".join(a.split("=", 1)[1] for a in args.sets).replace("/", "-").replace(" ", "")
+    factor = getattr(args, "control_factor", CONTROL_CFL_FACTOR) if control is not None else None
+    path = write_json(name, {"analytic_frame": frame, "sph_start": getattr(args, "sph_start", None),
+                             "sph_start_requested": getattr(args, "sph_start_requested", None),
+                             "sets": getattr(args, "sets", []), "control_cfl_factor": factor,
+                             "dp": args.dp, "duration": args.duration, "inlet": args.inlet,
+                             "rows": rows, "within_2_percent": ok,
+                             "first_harmonic_within_2_percent": ok_harmonic,
+                             "wave_band_within_2_percent": ok_band, "wall_s": walls,
+                             "noise_floor_rows": control,
+                             "runs": {k: str(v) for k, v in dirs.items()}})
     print(f"wrote {path}")
     return 0
 
