@@ -91,12 +91,12 @@ def estimated_sph_start(scene) -> float:
     (``coupling.sph_start`` where the scene sets it). On
     ``coupled_stokes2`` this gives 3.4 s; the run measured 3.25 s (1 % of H/2 at the
     interface). Zero where the SPH does not wait or the far field's layout is unknown."""
-    from coupler.coupled import waits_for_arrival
+    from coupler.coupled import fixed_sph_start, waits_for_arrival
 
     if not waits_for_arrival(scene):
         return 0.0
-    if scene.coupling is not None and scene.coupling.sph_start is not None:
-        return float(scene.coupling.sph_start)
+    if fixed_sph_start(scene) is not None:
+        return fixed_sph_start(scene)
     if scene.farfield is None or scene.farfield.boundary == "periodic":
         return 0.0
     lay = scene.farfield_layout()

@@ -91,9 +91,7 @@ class AnalyticSource(KinematicsSource):
         self.wave, self.ramp = wave, float(ramp)
 
     def factor(self, t: float) -> float:
-        if self.ramp <= 0 or t >= self.ramp:
-            return 1.0
-        return 0.5 * (1 - math.cos(math.pi * max(t, 0.0) / self.ramp))
+        return ramp_factor(t, 0.0, self.ramp)
 
     def frame(self, t: float) -> InterfaceFrame:
         r, g = self.factor(t), self.grid

@@ -1,9 +1,9 @@
 """A far field spun up before the SPH starts (``coupling.sph_start``), its kinematics ramped
 in at the inlet (``coupling.ramp_periods``, :class:`coupler.sources.RampedSource`).
 
-The reference is the analytic source's own ramp, r(t) = (1 - cos(pi t / ramp)) / 2
-applied to a raschii wave (:class:`AnalyticSource`), written independently of the
-wrapper: wrapping an unramped analytic source must give its frames.
+The reference is the closed-form ramp r(t) = (1 - cos(pi t / ramp)) / 2 (written out in the
+test) and a raschii wave sampled by :class:`AnalyticSource` with that ramp: wrapping an
+unramped analytic source must give its frames.
 """
 from __future__ import annotations
 
@@ -28,10 +28,12 @@ WAVE = make_wave("stokes2", 0.08, 1.0, period=2.0)
 GRID = InterfaceGrid.for_buffer(0.0, 0.6, 0.05, depth=1.0, crest=0.06, n_levels=16)
 
 
-def test_ramp_factor_is_the_analytic_sources_ramp_moved_to_the_start():
+def test_ramp_factor_is_the_half_cosine_ramp_moved_to_the_start():
     src = AnalyticSource(WAVE, GRID, 0.05, ramp=1.5)
     for t in np.linspace(0.0, 2.0, 41):
-        assert ramp_factor(t + 7.25, 7.25, 1.5) == pytest.approx(src.factor(t), abs=1e-15)
+        closed_form = 0.5 * (1 - np.cos(np.pi * t / 1.5)) if t < 1.5 else 1.0
+        assert ramp_factor(t + 7.25, 7.25, 1.5) == pytest.approx(closed_form, abs=1e-15)
+        assert src.factor(t) == pytest.approx(closed_form, abs=1e-15)
     assert ramp_factor(3.0, 7.25, 1.5) == 0.0 and ramp_factor(9.0, 7.25, 1.5) == 1.0
 
 
