@@ -64,9 +64,24 @@ def run_cli(args: list[str], mpi: int = 0, timeout: float | None = None, env: di
             "stdout": r.stdout[-4000:], "stderr": r.stderr[-4000:]}
 
 
+def source_version() -> str | None:
+    """The git commit of the code that ran (with "-dirty" for uncommitted changes), or None
+    outside a git checkout: a result file then names the code behind its numbers."""
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                             text=True, timeout=10)
+        if rev.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return rev.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def machine() -> dict:
     return {"python": platform.python_version(), "machine": platform.machine(), "cores": os.cpu_count(),
-            "date": time.strftime("%Y-%m-%d %H:%M:%S")}
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": source_version()}
 
 
 def write_json(name: str, payload: dict) -> Path:

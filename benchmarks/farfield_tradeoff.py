@@ -25,6 +25,7 @@ import argparse
 import json
 import math
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -35,6 +36,8 @@ from potential_flow.model import PotentialFlowModel
 from potential_flow.waves import limiting_height
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _common import source_version  # noqa: E402
 
 
 def stream_case(order: int, ppw: int, periods: int) -> dict:
@@ -125,6 +128,7 @@ def main(argv=None):
     except OSError:
         load = None
     out = dict(machine=platform.platform(), processor=platform.processor(), loadavg=load,
+               commit=source_version(),
                periods=a.periods, stream_function_kh1_50pct=rows, oceanwave3d_like=ows)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(out, indent=2))

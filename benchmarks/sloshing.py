@@ -24,6 +24,9 @@ sys.path.insert(0, str(ROOT))
 from coupler.schema import SceneError  # noqa: E402
 from sph.sloshing import sloshing_run  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _common import source_version  # noqa: E402
+
 VISCOSITIES = (("laminar", 0.0), ("artificial", 0.01), ("artificial", 0.02))
 
 
@@ -62,7 +65,7 @@ def main(argv=None):
                       f"{100 * row['decay_per_period']:>15.2f} {100 * row['viscous_decay_per_period']:>17.2f} "
                       f"{wall:>7.1f}", flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(dict(rows=rows, time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
+    Path(args.out).write_text(json.dumps(dict(rows=rows, commit=source_version(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
                                          indent=2))
     print(f"written {args.out}")
 

@@ -32,6 +32,9 @@ from coupler.scene import load_scene, scene_from_dict  # noqa: E402
 from sph.model import SPHModel  # noqa: E402
 from sph.particles import FLUID  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _common import source_version  # noqa: E402
+
 # DualSPHysics 5.4, CPU build, 2 OpenMP threads on this kind of 2-core machine, the same
 # dam break for 1.0 s (issue 3): 334 s, 35,359 Verlet steps; the target is 5x
 DSPH_WALL_S = 334.0
@@ -112,7 +115,7 @@ def main(argv=None):
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     out = dict(rows=rows, peak_rss_bytes=peak, numba_threads_max=max_threads, numba=numba.__version__,
                numpy=np.__version__, python=platform.python_version(), machine=platform.machine(),
-               processor=platform.processor(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+               processor=platform.processor(), commit=source_version(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                target_particle_steps_per_s_2_threads=11e6, dualsphysics_wall_s=DSPH_WALL_S,
                dualsphysics_steps=DSPH_STEPS, target_speedup=TARGET_SPEEDUP)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
