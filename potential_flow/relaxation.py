@@ -52,7 +52,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 
 def gamma_weight(chi: np.ndarray, kind: str = "jacobsen", p: float = 3.5) -> np.ndarray:
@@ -142,6 +141,11 @@ class RelaxationZones:
             self.gamma_abs[self.abs_mask] = gamma_weight((self.x[self.abs_mask] - xa) / absorption,
                                                          "jacobsen")
         self._gamma_gen0, self._gamma_abs0 = self.gamma_gen.copy(), self.gamma_abs.copy()
+        # the zones are runs of nodes at the two ends of x: blend through slices (views),
+        # not boolean masks (copies), and keep each zone's weights on its own nodes
+        self._gen = _as_slice(self.gen_mask)
+        self._abs = _as_slice(self.abs_mask)
+        self._zone_weights()
         self.reference_interval = reference_interval
         self._dt = None
         self.target = target
@@ -181,6 +185,11 @@ class RelaxationZones:
         self.gamma_gen = self._gamma_gen0 ** a
         self.gamma_abs = self._gamma_abs0 ** a
         self._dt = dt
+        self._zone_weights()
+
+    def _zone_weights(self) -> None:
+        self._gm = self.gamma_gen[self._gen] if self._gen is not None else None
+        self._ga = self.gamma_abs[self._abs] if self._abs is not None else None
 
     def mean_potential(self, x, t):
         """The wave-free mean-flow potential U x + p0 - C t of the target."""
@@ -190,9 +199,9 @@ class RelaxationZones:
         """Blend eta and phi_s in place at time t. ``refresh``: re-estimate the absorption
         zone's return current from this eta (the model does it once per step, not per stage:
         the wave variance there changes over periods, not stages)."""
-        if self.gen_mask.any() and self.target is not None:
+        if self._gen is not None and self.target is not None:
             r = ramp(t, self.ramp_time)
-            m = self.gen_mask
+            m = self._gen
             eta_T, phi_T = self._table(t)
             if self.ramp_current:
                 eta_T, phi_T = r * eta_T, r * phi_T
@@ -202,18 +211,17 @@ class RelaxationZones:
             if self.long_wave is not None:   # the long wave leaving toward x = 0
                 e_l, p_l = self.long_wave.target(0, t, self._lw_distance[0])
                 eta_T, phi_T = eta_T + e_l, phi_T + p_l
-            gm = self.gamma_gen[m]
-            eta[m] = gm * eta[m] + (1 - gm) * eta_T
-            phi_s[m] = gm * phi_s[m] + (1 - gm) * phi_T
-        if self.abs_mask.any():
-            m = self.abs_mask
-            ga = self.gamma_abs[m]
+            _blend(eta[m], self._gm, eta_T)
+            _blend(phi_s[m], self._gm, phi_T)
+        if self._abs is not None:
+            m = self._abs
+            ga = self._ga
             if self._variance is not None and refresh:   # the wave left, before it is damped
                 self._variance.update(eta)
             e_l = p_l = 0.0
             if self.long_wave is not None:   # the long wave leaving toward the end wall
                 e_l, p_l = self.long_wave.target(len(self._lw_distance) - 1, t, self._lw_distance[-1])
-            eta[m] = ga * eta[m] + (1 - ga) * e_l
+            _blend(eta[m], ga, e_l)
             if not self.absorb_phi:
                 pass
             elif self._U != 0.0:
@@ -222,9 +230,27 @@ class RelaxationZones:
                 phi_T = self.mean_potential(xa, t)
                 if self.ramp_current:
                     phi_T = r * phi_T
-                phi_s[m] = ga * phi_s[m] + (1 - ga) * (phi_T + p_l)
+                _blend(phi_s[m], ga, phi_T + p_l)
             else:
-                phi_s[m] = ga * phi_s[m] + (1 - ga) * p_l
+                _blend(phi_s[m], ga, p_l)
+
+
+def _as_slice(mask: np.ndarray) -> slice | None:
+    """The nodes of a zone as a slice (None for an empty zone); a zone is one run of nodes."""
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return None
+    if idx[-1] - idx[0] + 1 != idx.size:
+        raise ValueError("a relaxation zone must be one run of consecutive nodes")
+    return slice(int(idx[0]), int(idx[-1]) + 1)
+
+
+def _blend(q: np.ndarray, gamma: np.ndarray, target) -> None:
+    """q <- gamma q + (1 - gamma) q_T in place (q a view into the state), written as
+    q_T + gamma (q - q_T)."""
+    q -= target
+    q *= gamma
+    q += target
 
 
 class LocalVariance:
@@ -269,4 +295,6 @@ class LocalVariance:
         x = self.x[self.idx]
         f = np.concatenate([[1.0], self.ratio(eta)])
         xx = np.concatenate([[x[0] - self.dx], x])
-        self.coordinate = xx[0] + cumulative_trapezoid(f, xx)
+        # the trapezoidal rule's running sum (scipy's cumulative_trapezoid, without its
+        # per-call overhead: this runs once per time step)
+        self.coordinate = xx[0] + np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(xx))
