@@ -76,7 +76,10 @@ def test_90pct_twenty_periods_fd_16ppw_spec():
                           "aliasing instability: at 16 ppw (Cr = 0.125) the error in harmonic 4 and "
                           "the Nyquist mode doubles every ~2.5 periods; an exponential filter "
                           "exp(-36 (k/k_N)^36) on eta, phi_s each step cures 16 ppw (0.07 % H by 20 T "
-                          "and by 50 T) but at 8 ppw removes harmonic 4", strict=True)
+                          "and by 50 T) but at 8 ppw removes harmonic 4. Smaller steps do not help "
+                          "(5.3 % at Cr 0.125 and 0.0625): harmonics >= 4 of this wave add to 0.83 % "
+                          "H at the crest, and 8 nodes carry the 4th only as the standing Nyquist "
+                          "cosine", strict=True)
 def test_50pct_twenty_periods_spectral_8ppw_spec():
     m = periodic_stream_model(0.5, ppw=8, x_derivatives="spectral")
     assert run_periods(m, 20) < 0.01
