@@ -8,8 +8,18 @@ from __future__ import annotations
 
 import math
 
-# grid-point-steps per second of the far field (RK4 step, 4 Laplace solves), 2 cores
-FARFIELD_POINT_STEPS_PER_S = 1.3e5  # configs/farfield_streamfunction.toml, 2026-12-14
+# Far field: wall = start-up + steps (per-step overhead + points / rate), one core. Until
+# 2026-12-16 a single rate of 1.3e5 point-steps/s (2026-12-14, before the compiled GMRES), which
+# put the Dingemans bar at 44 s for an 11-12 s run. Measured 2026-12-16 (benchmarks/check_estimates.py
+# prints the comparison): a whole `wavecouple run` of a 0.2 s scene takes 2.2-2.7 s (imports with
+# the numba cache 1.5 s, raschii, the LU factors, the output files); finite differences step in
+# 0.38 / 0.68 / 1.64 / 2.84 ms at 144 / 576 / 2304 / 4608 points (periodic, Courant 0.5), 1.95 ms
+# on farfield_streamfunction (1161 points, 6.4 GMRES iterations) and 5.9 ms on dingemans_bar
+# (3474 points, with its outputs); Fourier x-derivatives (Python-level GMRES, FFTs) 1.9 / 1.7 /
+# 3.1 / 6.5 ms at the same periodic sizes.
+FARFIELD_START_S = 2.0
+FARFIELD_STEP_OVERHEAD_S = {"fd": 0.35e-3, "spectral": 1.5e-3}
+FARFIELD_POINT_STEPS_PER_S = {"fd": 6.3e5, "spectral": 9.0e5}
 # particle-interactions per second of the SPH solver at coefh 1, float64, 2 threads (a
 # Verlet step is one interaction, a symplectic step two; neighbour_factor scales to other
 # coefh). Until 2026-12-14: 1.1e7 (11.75e6 on the dam break, Verlet, DBC; 10.5e6 on
@@ -47,6 +57,12 @@ def interactions_per_step(sph) -> float:
     return float(INTERACTIONS_PER_STEP[sph.integrator])
 
 
+def farfield_wall_s(points: int, steps: int, x_derivatives: str = "fd") -> float:
+    """Expected wall time of a far-field run: start-up plus steps x (overhead + points / rate)."""
+    return FARFIELD_START_S + steps * (FARFIELD_STEP_OVERHEAD_S[x_derivatives]
+                                       + points / FARFIELD_POINT_STEPS_PER_S[x_derivatives])
+
+
 def farfield_cost(scene) -> dict:
     lay = scene.farfield_layout()
     ff = scene.farfield
@@ -59,7 +75,7 @@ def farfield_cost(scene) -> dict:
     steps = math.ceil(scene.run.duration / dt)
     points = nx * ff.nz
     return dict(nx=nx, nz=ff.nz, dx=dx, dt=dt, steps=steps, points=points,
-                wall_s=points * steps / FARFIELD_POINT_STEPS_PER_S,
+                wall_s=farfield_wall_s(points, steps, ff.x_derivatives),
                 memory_mb=points * FARFIELD_BYTES_PER_POINT / 1e6)
 
 

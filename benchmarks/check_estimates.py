@@ -1,0 +1,69 @@
+"""`wavecouple check`'s far-field wall-time estimate against whole `wavecouple run` processes.
+
+    python benchmarks/check_estimates.py [--repeat 3] [--scene configs/X.toml ...]
+
+For each far-field scene (default: the three bundled far-field-only scenes, plus a periodic
+Fourier variant of the stream-function wave) it reads the estimate from
+``wavecouple check --json`` and times ``wavecouple run --quiet`` as a whole process (start-up
+included, as a user waits for it), ``--repeat`` times. Prints estimate, median measured and
+their ratio, and writes ``benchmarks/results/check_estimates.json``. The constants live in
+``coupler/cost.py``; they are meant to hold within a factor of two.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import ROOT, print_table, run_cli, write_json, write_scene  # noqa: E402
+
+SCENES = ("farfield_streamfunction", "farfield_stokes2", "dingemans_bar")
+SPECTRAL = {"run": {"duration": 20.0, "output_interval": 0.1, "progress": False},
+            "wave": {"theory": "fenton", "height": 0.3153, "wavelength": 6.283185307179586, "depth": 1.0},
+            "farfield": {"boundary": "periodic", "initial": "wave", "points_per_wavelength": 64,
+                         "x_derivatives": "spectral", "nz": 9, "courant": 0.5}}
+
+
+def measure(scene: Path, repeat: int, out: Path) -> dict:
+    chk = run_cli(["check", str(scene), "--json"])
+    if chk["rc"] != 0:
+        raise SystemExit(f"check failed on {scene}: {chk['stderr']}")
+    ff = json.loads(chk["stdout"])["farfield"]
+    walls = []
+    for i in range(repeat):
+        r = run_cli(["run", str(scene), "--out", str(out / f"{scene.stem}_{i}"), "--quiet"])
+        if r["rc"] != 0:
+            raise SystemExit(f"run failed on {scene}: {r['stderr']}")
+        walls.append(r["wall_s"])
+    med = statistics.median(walls)
+    return dict(scene=scene.stem, points=ff["points"], steps=ff["steps"], estimate_s=ff["wall_s"],
+                measured_s=walls, median_s=med, ratio=ff["wall_s"] / med)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--scene", action="append", default=None,
+                    help="a far-field scene file (repeatable); default: the bundled far-field scenes")
+    args = ap.parse_args(argv)
+    if args.repeat < 1:
+        ap.error(f"--repeat must be at least 1, got {args.repeat}")
+    tmp = Path(tempfile.mkdtemp(prefix="wc_estimates_"))
+    if args.scene:
+        scenes = [Path(s) for s in args.scene]
+    else:
+        scenes = [ROOT / "configs" / f"{s}.toml" for s in SCENES]
+        scenes.append(write_scene(SPECTRAL, tmp / "periodic_fenton_spectral_64ppw.toml"))
+    rows = [measure(s, args.repeat, tmp) for s in scenes]
+    print_table(rows, [("scene", "{}"), ("points", "{:d}"), ("steps", "{:d}"), ("estimate_s", "{:.2f}"),
+                       ("median_s", "{:.2f}"), ("ratio", "{:.2f}")])
+    print(f"wrote {write_json('check_estimates', {'repeat': args.repeat, 'rows': rows})}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
