@@ -92,7 +92,7 @@ def _load(args):
 
 def cmd_check(args) -> int:
     from coupler.build import advice, damping_reflection_of, plan
-    from coupler.cost import farfield_cost, sph_cost
+    from coupler.cost import PROCESS_BASE_MB, farfield_cost, sph_cost
 
     scene = _load(args)
     refl = damping_reflection_of(scene)
@@ -129,7 +129,8 @@ def cmd_check(args) -> int:
               f"{lay['absorption']:.3f} m), L = {lay['wavelength']:.4f} m")
         print(f"  grid {f['nx']} x {f['nz']} = {f['points']} points, dx = {f['dx']:.4g} m, dt = {f['dt']:.4g} s, "
               f"{f['steps']} steps")
-        print(f"  expected wall time ~{f['wall_s']:.1f} s, memory ~{f['memory_mb']:.0f} MB")
+        print(f"  expected wall time ~{f['wall_s']:.1f} s, memory ~{f['memory_mb']:.0f} MB "
+              f"(+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
     if "sph" in report:
         s = report["sph"]
         n = s["particles"]
@@ -137,7 +138,7 @@ def cmd_check(args) -> int:
               f"h = {s['h']:.4g} m, c0 = {s['c0']:.3g} m/s")
         span = f" from t = {s['start_s']:.1f} s" if s["start_s"] > 0 else ""
         print(f"  dt ~{s['dt']:.3g} s, ~{s['steps']} steps{span}, expected wall time ~{s['wall_s']:.0f} s, "
-              f"memory ~{s['memory_mb']:.0f} MB")
+              f"memory ~{s['memory_mb']:.0f} MB (+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
         if s["damping_reflection"] is not None:
             print(f"  damping zone reflects ~{100 * s['damping_reflection']:.1f} % of the wave amplitude "
                   "(linear theory)")
