@@ -22,6 +22,10 @@ from potential_flow.waves import (THEORIES, URSELL_STOKES_MAX, airy_wavelength, 
 from sph.config import SPHSection
 
 VERSION = "0.1.0"
+#: above this Ursell number a refused wave's message also suggests a shorter wave: raschii's
+#: Fenton solver (N = 20, 40) fails at H = 0.08 m, h = 1 m, T = 100 s (Ur ~ 7800) and solves
+#: T = 20 s (Ur ~ 310)
+URSELL_NEAR_SOLITARY = 1000.0
 
 
 @dataclass(frozen=True)
@@ -291,14 +295,18 @@ def _raschii_length(w) -> float:
         return float(scene_wave(w, False).length)
     except (RaschiiError, ArithmeticError, ValueError, LinAlgError) as exc:
         L = w.length_estimate
+        ur = ursell_number(w.height, w.depth, L)
         lever = (f"wave.fenton_order = {w.fenton_order}" if w.theory == "fenton"
                  else f"wave.theory = {w.theory!r}")
+        long_wave = (f"; at Ursell number {ur:.3g} the wave is close to solitary: a shorter "
+                     f"{'wave.period' if w.period is not None else 'wave.wavelength'} also helps"
+                     if ur > URSELL_NEAR_SOLITARY else "")
         raise SceneError("wave.height", w.height,
                          f"a height raschii's {w.theory} solver can solve with {lever} (it failed: "
                          f"{type(exc).__name__}); the highest steady wave is about "
                          f"{limiting_height(w.depth, L):.4g} m at depth {w.depth} m and L = {L:.4g} m: "
                          "lower wave.height" + (" or raise wave.fenton_order" if w.theory == "fenton" else "")
-                         ) from None
+                         + long_wave) from None
 
 
 def limit_wavelength(w) -> float:
@@ -319,16 +327,8 @@ def _validate_wave(s: Scene) -> None:
     if w.height >= hmax:
         raise SceneError("wave.height", w.height,
                          f"below the breaking limit {hmax:.4g} m for depth {w.depth} m and L = {L:.4g} m")
-    # far above the limit at the linear L, no wave of this period is solved for its length
-    L_wave = limit_wavelength(w) if w.height < 1.2 * limiting_height(w.depth, L) else L
-    hlim = limiting_height(w.depth, L_wave)
-    if w.height >= hlim:
-        raise SceneError("wave.height", w.height,
-                         f"below the highest steady wave {hlim:.4g} m for depth {w.depth} m and "
-                         f"L = {L_wave:.4g} m (Williams 1981; the breaking rules allow {hmax:.4g} m, but "
-                         "no steady wave exists above this)")
-    if w.theory == "fenton":
-        _raschii_length(w)      # cached; refuses a wave raschii cannot solve
+    # the theory's validity first (linear L, no raschii solve): raschii's Stokes series fail
+    # with arithmetic errors far outside it, which would read as a height problem
     if w.theory in ("stokes2", "stokes5"):
         ur = ursell_number(w.height, w.depth, L)
         if ur > URSELL_STOKES_MAX:
@@ -339,6 +339,16 @@ def _validate_wave(s: Scene) -> None:
         raise SceneError("wave.theory", w.theory,
                          f"Airy (linear) theory needs steepness H/L <= 0.02 (here {w.height / L:.3g}); "
                          "use 'stokes2', 'stokes5' or 'fenton'")
+    # far above the limit at the linear L, no wave of this period is solved for its length
+    L_wave = limit_wavelength(w) if w.height < 1.2 * limiting_height(w.depth, L) else L
+    hlim = limiting_height(w.depth, L_wave)
+    if w.height >= hlim:
+        raise SceneError("wave.height", w.height,
+                         f"below the highest steady wave {hlim:.4g} m for depth {w.depth} m and "
+                         f"L = {L_wave:.4g} m (Williams 1981; the breaking rules allow {hmax:.4g} m, but "
+                         "no steady wave exists above this)")
+    if w.theory == "fenton":
+        _raschii_length(w)      # cached; refuses a wave raschii cannot solve
     if s.bathymetry is not None:
         h0 = s.bathymetry.h[0]
         if abs(h0 - w.depth) > 1e-9 * w.depth:

@@ -76,6 +76,20 @@ def test_stokes_outside_validity_is_refused():
     assert err.key == "wave.theory" and "Ursell" in str(err)
 
 
+@pytest.mark.parametrize("period", [1e4, 1e9])
+def test_stokes_far_outside_validity_names_the_theory_not_the_height(period):
+    # raschii's Stokes series fail with arithmetic errors at these periods; the refusal must
+    # still be the theory's validity (Ursell number), not a height raschii cannot solve
+    err = error_of(wave__period=period)
+    assert err.key == "wave.theory" and "Ursell" in str(err)
+
+
+def test_fenton_too_long_to_solve_suggests_a_shorter_period():
+    # T = 100 s at h = 1 m: L ~ 313 m, Ursell number ~ 7.8e3; raschii N = 20 does not converge
+    err = error_of(wave__theory="fenton", wave__period=100.0)
+    assert err.key == "wave.height" and "close to solitary" in str(err) and "wave.period" in str(err)
+
+
 def test_overrides_parse_toml_values_and_bare_words():
     data = apply_overrides(BASE, ["farfield.order=4", "gauges.x=[1.0,2.5]", "wave.theory=fenton"])
     s = scene_from_dict(data)
