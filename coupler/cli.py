@@ -13,8 +13,7 @@ from pathlib import Path
 
 from coupler.schema import SceneError
 
-EXIT_BAD_INPUT = 2
-EXIT_STOPPED = 3
+from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_STOPPED, interrupted
 
 
 class _Parser(argparse.ArgumentParser):
@@ -208,9 +207,9 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
         print(f"wavecouple: restarted from the checkpoint at t = {t:.6g} s in {out}", file=sys.stderr)
     try:
         sim.run()
-    except KeyboardInterrupt:
-        return _fail(f"interrupted at t = {sim.model.time:.4f} s; outputs so far are in {out}", 130)
-    except Exception as exc:
+    except (KeyboardInterrupt, Exception) as exc:
+        if interrupted(exc):
+            return _fail(f"interrupted at t = {sim.model.time:.4f} s; outputs so far are in {out}", EXIT_INTERRUPTED)
         if _is_stop(exc):
             return _fail(f"run stopped: {exc}; outputs so far are in {out}", EXIT_STOPPED)
         raise

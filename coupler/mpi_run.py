@@ -17,12 +17,11 @@ import traceback
 from pathlib import Path
 
 from coupler.coupled import exchange_interval, interface_grid_for
+from coupler.exit_codes import EXIT_INTERRUPTED, EXIT_STOPPED, interrupted
 from coupler.interface import InterfaceFrame
 from coupler.sources import InProcessSource, ReceivedSource
 from coupler.transport import (CouplingError, FrameReceiver, FrameSender, check_handshake,
                                handshake_document)
-
-EXIT_STOPPED = 3
 
 
 class MPISource(ReceivedSource):
@@ -164,7 +163,10 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
     except CouplingError as exc:
         print(f"{prefix} ({role}): coupled job stopped: {exc}", file=sys.stderr)
         return EXIT_STOPPED
-    except Exception as exc:
+    except (KeyboardInterrupt, Exception) as exc:
+        if interrupted(exc):
+            print(f"{prefix} ({role}): interrupted; outputs so far are in {out}", file=sys.stderr)
+            return EXIT_INTERRUPTED
         print(f"{prefix} ({role}): failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         if type(exc).__name__ not in ("InstabilityError", "GuardError"):
             traceback.print_exc()
