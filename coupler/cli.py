@@ -158,7 +158,31 @@ def cmd_run(args) -> int:
         numba.set_num_threads(min(scene.run.threads, numba.config.NUMBA_NUM_THREADS))
     if scene.coupling is not None and scene.coupling.transport == "mpi":
         return _run_mpi(scene, out, progress, args)
+    ranks, rank = launched_ranks()
+    if ranks > 1:   # every rank would run the whole scene and write the same files
+        transport = scene.coupling.transport if scene.coupling is not None else None
+        what = (f"coupling.transport = {transport!r} runs in one process" if transport is not None
+                else "a scene without [coupling] runs in one process")
+        fix = ("; set coupling.transport = 'mpi' (--set coupling.transport=mpi) for a two-rank coupled job"
+               if scene.coupling is not None and scene.farfield is not None else "")
+        message = (f"started on {ranks} MPI ranks, but {what}: each rank would run it and write the "
+                   f"same files in {out}. Run it without mpiexec{fix}")
+        return _fail(message, EXIT_BAD_INPUT) if rank == 0 else EXIT_BAD_INPUT
     return _run_scene(scene, out, progress, restart=args.restart)
+
+
+def launched_ranks() -> tuple[int, int]:
+    """(ranks, this rank) of the MPI launch this process belongs to, read from the launcher's
+    environment (MPICH/Hydra and Slurm: PMI_SIZE, PMI_RANK; Open MPI: OMPI_COMM_WORLD_*), so
+    that a one-process scene need not initialise MPI to find out; (1, 0) outside mpiexec."""
+    import os
+
+    for size_key, rank_key in (("PMI_SIZE", "PMI_RANK"), ("OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_RANK")):
+        try:
+            return int(os.environ[size_key]), int(os.environ.get(rank_key, 0))
+        except (KeyError, ValueError):
+            continue
+    return 1, 0
 
 
 def _is_stop(exc: BaseException) -> bool:
