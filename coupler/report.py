@@ -275,7 +275,8 @@ def _plot_history(dirs, rows: list[dict], out: Path, lines: list) -> None:
                     buffers.append((d.name, ds["time"].values, buffer_fill(ds["n_buffer"].values)))
     if not panels:
         return
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    n = 4 if buffers else 3     # a run without an inlet buffer (far field alone) has no fill panel
+    fig, axes = plt.subplots(1, n, figsize=(3.75 * n, 3.6))
     for name, x, h in panels:
         lab = f"{name}, x = {x:.2f} m"
         axes[0].plot(h["t_mid"], 100 * h["amplitude_error"], "o-", ms=3, label=lab)
@@ -345,19 +346,28 @@ def _plot_mean_drift(d: Path, out: Path, lines: list, max_periods: int = 5) -> N
     _save_figure(fig, out / f"mean_drift_{d.name}.png", lines)
 
 
+def _cell(value, fmt: str, width: int) -> str:
+    """A table cell; '-' where the run has no such quantity (a far field alone has no
+    drift, mass or excluded particles)."""
+    if value is None or (isinstance(value, float) and not np.isfinite(value)):
+        return "-".rjust(width)
+    return format(value, fmt).rjust(width)
+
+
 def format_table(rows: list[dict]) -> list[str]:
     head = f"{'run':<28} {'gauge x':>8} {'amp err':>9} {'phase':>8} {'drift buf':>10} {'drift fl':>9} " \
            f"{'mass chg':>10} {'excl':>5} {'wall s':>8}"
     lines = [head, "-" * len(head)]
     for r in rows:
-        gauges = r.get("gauges") or [{"x": np.nan, "amplitude_error": np.nan, "phase_error_deg": np.nan}]
+        gauges = r.get("gauges") or [{"x": None, "amplitude_error": None, "phase_error_deg": None}]
         for i, g in enumerate(gauges):
             extra = ("", "", "", "", "") if i else (
-                f"{r.get('drift_error_buffer', np.nan):10.3f}", f"{r.get('drift_error_fluid', np.nan):9.3f}",
-                f"{r.get('mass_change', np.nan):10.2e}", f"{r.get('excluded', 0):5d}",
-                f"{r.get('wall_time_s', np.nan):8.1f}")
-            lines.append(f"{r['run'] if i == 0 else '':<28} {g['x']:8.2f} {g['amplitude_error']:9.3%} "
-                         f"{g['phase_error_deg']:8.2f} " + " ".join(extra))
+                _cell(r.get("drift_error_buffer"), ".3f", 10), _cell(r.get("drift_error_fluid"), ".3f", 9),
+                _cell(r.get("mass_change"), ".2e", 10), _cell(r.get("excluded"), "d", 5),
+                _cell(r.get("wall_time_s"), ".1f", 8))
+            lines.append(f"{r['run'] if i == 0 else '':<28} {_cell(g['x'], '.2f', 8)} "
+                         f"{_cell(g['amplitude_error'], '.3%', 9)} {_cell(g['phase_error_deg'], '.2f', 8)} "
+                         + " ".join(extra))
     return lines
 
 
