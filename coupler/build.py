@@ -286,6 +286,7 @@ def build_simulation(scene, out: Path, progress: bool = True):
         # a fixed dt is the user's: outputs then go to the first step at or after their time
         sim = Simulation(driver, scene.run.duration, writers=farfield_outputs(driver, scene, out, interval),
                          progress=progress, label="far field", align_outputs=scene.farfield.dt is None)
+        sim.on_finish.append(lambda _driver: driver.write_run_info(out / "run_info.json", sim, scene.hash))
         return sim, lambda s: driver.final_summary(s.wall_time, s.steps)
     from coupler.sph_run import build_sph_simulation
 

@@ -43,6 +43,21 @@ class FarfieldDriver(ModelDriver):
                 f"wall {wall:.2f} s, {rate:.3g} grid-point-steps/s")
 
 
+    def write_run_info(self, path: Path, sim, scene_hash: str) -> None:
+        """run_info.json of a far-field run alone (what ``wavecouple report`` reads): grid, steps,
+        wall time (the time loop, outputs included), grid-point-steps/s, mean GMRES iterations."""
+        import json
+
+        m = self.model
+        pts = m.grid.nx * m.grid.nz
+        info = {"nx": int(m.grid.nx), "nz": int(m.grid.nz), "steps": int(sim.steps),
+                "wall_time_s": sim.wall_time,
+                "grid_point_steps_per_s": pts * sim.steps / sim.wall_time if sim.wall_time else None,
+                "mean_gmres_iterations": m.solver.total_iterations / max(m.solver.solves, 1),
+                "scene_sha256": scene_hash}
+        path.write_text(json.dumps(info, indent=2))
+
+
 def _injected_fault(iteration: int) -> None:
     """Fault injection for the fault-handling tests: WAVECOUPLE_INJECT_FAULT=farfield_step:N."""
     spec = os.environ.get("WAVECOUPLE_INJECT_FAULT", "")
