@@ -271,18 +271,17 @@ class PotentialFlowModel:
             self.long_wave.record(t0, self.eta[idx], q)
         # breaking check: W_t from the first and last stage of this step (same step,
         # so smoothing or relaxation between steps does not enter)
-        if True:
-            U, W = surface_velocity(eta_x0, phis_x0, w0)
-            acc = lagrangian_vertical_acceleration(self._stage_last, W, U, self._dx(W), dt)
-            idx = breaking_nodes(acc, self.g, self.breaking_acceleration)
-            if self.zones is not None:  # relaxed nodes are not free
-                free = ~(self.zones.gen_mask | self.zones.abs_mask)
-                idx = idx[free[idx]]
-            if len(idx):
-                win, ordr, _ = self.smoothing
-                self.breaking_events += 1
-                handle_breaking(idx, self.x, t0, eta, phi_s, self.breaking_filter, win, ordr,
-                                self.grid.periodic)
+        U, W = surface_velocity(eta_x0, phis_x0, w0)
+        acc = lagrangian_vertical_acceleration(self._stage_last, W, U, self._dx(W), dt)
+        idx = breaking_nodes(acc, self.g, self.breaking_acceleration)
+        if self.zones is not None and len(idx):  # relaxed nodes are not free
+            free = ~(self.zones.gen_mask | self.zones.abs_mask)
+            idx = idx[free[idx]]
+        if len(idx):
+            win, ordr, _ = self.smoothing
+            self.breaking_events += 1
+            handle_breaking(idx, self.x, t0, eta, phi_s, self.breaking_filter, win, ordr,
+                            self.grid.periodic)
         t1 = t0 + dt
         if self.zones is not None:
             self.zones.apply(t1, eta, phi_s)
