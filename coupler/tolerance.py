@@ -48,6 +48,10 @@ def load_calibration(path: Path = CALIBRATION) -> list[dict]:
 
 def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
     tol = parse_tolerances(items)
+    if scene is not None and scene.sph is None:   # the table's rows are SPH settings, at SPH gauges
+        return [f"the tolerance table {path.name} holds SPH settings measured at the SPH gauges, and this "
+                "scene has no [sph]; for the far field, points per wavelength and order against accuracy "
+                "and cost are measured by benchmarks/farfield_tradeoff.py (README, 'Far-field accuracy')"]
     rows = load_calibration(path)
     if not rows:
         return [f"no calibration table at {path}: run benchmarks/tradeoff.py to measure one"]

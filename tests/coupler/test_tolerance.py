@@ -25,3 +25,14 @@ def test_suggest_lists_cheapest_setting_meeting_all_tolerances(tmp_path):
     lines = suggest(None, ["amplitude=0.05"], p)
     assert lines[0].startswith("dp=0.02") and len(lines) == 2
     assert "no measured setting" in suggest(None, ["amplitude=0.01"], p)[0]
+
+
+def test_a_scene_without_sph_is_not_offered_sph_settings():
+    from pathlib import Path
+
+    from coupler.scene import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[2] / "configs" / "farfield_stokes2.toml")
+    lines = suggest(scene, ["amplitude=0.05"])
+    assert len(lines) == 1 and "no [sph]" in lines[0] and "farfield_tradeoff" in lines[0]
+    assert "H/dp" not in lines[0]
