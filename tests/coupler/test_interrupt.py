@@ -52,3 +52,30 @@ def test_sigint_mid_run_exits_130_with_readable_outputs(tmp_path):
         with xr.open_dataset(out / name, engine="h5netcdf") as ds:
             assert ds.sizes["time"] > 1
             assert 0.0 < float(ds.time[-1]) <= t_stop + 1e-9
+
+
+def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
+    """mpiexec forwards Ctrl-C to both ranks; each says it was interrupted and exits, the files
+    each wrote open."""
+    out = tmp_path / "mpi"
+    bin_ = Path(sys.executable).parent
+    cmd = [str(bin_ / "mpiexec"), "-n", "2", str(bin_ / "wavecouple"), "run", str(ROOT / "configs" / "coupled_stokes2.toml"),
+           "--out", str(out), "--quiet", "--set", "coupling.transport=mpi", "--set", "sph.dp=0.05",
+           "--set", "coupling.arrival_threshold=0", "--set", "run.duration=200"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        while not (out / "sph_gauges.nc").exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "(farfield): interrupted" in err and "(sph): interrupted" in err, err
+    assert "Traceback" not in err
+    assert proc.returncode == EXIT_INTERRUPTED     # mpiexec passes the ranks' 130 on
+    for name in ("farfield.nc", "kinematics.nc", "sph_gauges.nc", "sph_diagnostics.nc"):
+        with xr.open_dataset(out / name, engine="h5netcdf") as ds:
+            assert ds.sizes["time"] >= 1
