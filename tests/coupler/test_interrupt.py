@@ -14,6 +14,22 @@ from coupler.exit_codes import EXIT_INTERRUPTED, interrupted
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _interrupt(cmd: list[str], ready: Path, after_s: float) -> tuple[int, str]:
+    """Start ``cmd``, send SIGINT ``after_s`` seconds after ``ready`` appears; (exit code, stderr)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        time.sleep(after_s)                  # some steps and output frames into the run
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, err
+
+
 def test_interrupted_sees_ctrl_c_through_a_compiled_kernel():
     # numba turns a KeyboardInterrupt inside a dispatcher call into a SystemError caused by it
     try:
@@ -34,18 +50,8 @@ def test_sigint_mid_run_exits_130_with_readable_outputs(tmp_path):
     out = tmp_path / "run"
     cmd = [str(Path(sys.executable).parent / "wavecouple"), "run", str(ROOT / "configs" / "farfield_stokes2.toml"),
            "--out", str(out), "--quiet", "--set", "run.duration=2000"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while not (out / "gauges.nc").exists() and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-        time.sleep(2.0)                      # some steps and output frames into the run
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == EXIT_INTERRUPTED, err
+    rc, err = _interrupt(cmd, out / "gauges.nc", 2.0)
+    assert rc == EXIT_INTERRUPTED, err
     assert "interrupted at t =" in err and "Traceback" not in err
     t_stop = float(err.split("interrupted at t =")[1].split()[0])
     for name in ("farfield.nc", "gauges.nc", "diagnostics.nc"):
@@ -62,20 +68,10 @@ def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
     cmd = [str(bin_ / "mpiexec"), "-n", "2", str(bin_ / "wavecouple"), "run", str(ROOT / "configs" / "coupled_stokes2.toml"),
            "--out", str(out), "--quiet", "--set", "coupling.transport=mpi", "--set", "sph.dp=0.05",
            "--set", "coupling.arrival_threshold=0", "--set", "run.duration=200"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 180
-        while not (out / "sph_gauges.nc").exists() and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-        time.sleep(3.0)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    rc, err = _interrupt(cmd, out / "sph_gauges.nc", 3.0)
     assert "(farfield): interrupted" in err and "(sph): interrupted" in err, err
     assert "Traceback" not in err
-    assert proc.returncode == EXIT_INTERRUPTED     # mpiexec passes the ranks' 130 on
+    assert rc == EXIT_INTERRUPTED     # mpiexec passes the ranks' 130 on
     for name in ("farfield.nc", "kinematics.nc", "sph_gauges.nc", "sph_diagnostics.nc"):
         with xr.open_dataset(out / name, engine="h5netcdf") as ds:
             assert ds.sizes["time"] >= 1
