@@ -17,8 +17,10 @@ import math
 # on farfield_streamfunction (1161 points, 6.4 GMRES iterations) and 5.9 ms on dingemans_bar
 # (3474 points, with its outputs); Fourier x-derivatives (Python-level GMRES, FFTs) 1.9 / 1.7 /
 # 3.1 / 6.5 ms at the same periodic sizes.
-FARFIELD_START_S = 2.0
-FARFIELD_STEP_OVERHEAD_S = {"fd": 0.35e-3, "spectral": 1.5e-3}
+# After scipy.signal became a lazy import (~0.8 s less import) whole processes took 0.5-0.9 s less
+# (benchmarks/check_estimates.py), hence 1.5 s and 1.1 ms for the Fourier path.
+FARFIELD_START_S = 1.5
+FARFIELD_STEP_OVERHEAD_S = {"fd": 0.35e-3, "spectral": 1.1e-3}
 FARFIELD_POINT_STEPS_PER_S = {"fd": 6.3e5, "spectral": 9.0e5}
 # particle-interactions per second of the SPH solver at coefh 1, float64, 2 threads (a
 # Verlet step is one interaction, a symplectic step two; neighbour_factor scales to other
