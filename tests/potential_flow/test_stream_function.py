@@ -34,7 +34,8 @@ def test_50pct_twenty_periods_fd_24ppw():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="measured 2.49 % H at Cr = 0.5 (1.82 % at Cr = 0.25), growing linearly "
+@pytest.mark.xfail(reason="measured 2.49 % H at Cr = 0.5 (1.82 % at Cr = 0.25, 1.75 % at Cr = 0.125; "
+                          "nz 13 / 17: 1.82 / 1.83 %), growing linearly "
                           "(phase drift of the 1st harmonic: 2.45 deg in 20 periods, 3.4e-4 of c). At Miche's 50 % (H = 0.340 m) it was "
                           "3.52 % / 2.59 %: the discrete wave is 4.3e-4 slow at Cr = 0.5, 3.6e-4 at "
                           "Cr = 0.125. Fourier x-derivatives on the same grid give +1.4e-5; Fourier "
