@@ -233,7 +233,8 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
         sim.run()
     except (KeyboardInterrupt, Exception) as exc:
         if interrupted(exc):
-            return _fail(f"interrupted at t = {sim.model.time:.4f} s; outputs so far are in {out}", EXIT_INTERRUPTED)
+            return _fail(f"interrupted at t = {sim.model.time:.4f} s; outputs so far are in {out}",
+                         EXIT_INTERRUPTED)
         if _is_stop(exc):
             return _fail(f"run stopped: {exc}; outputs so far are in {out}", EXIT_STOPPED)
         raise

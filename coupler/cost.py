@@ -17,8 +17,10 @@ import math
 # on farfield_streamfunction (1161 points, 6.4 GMRES iterations) and 5.9 ms on dingemans_bar
 # (3474 points, with its outputs); Fourier x-derivatives (Python-level GMRES, FFTs) 1.9 / 1.7 /
 # 3.1 / 6.5 ms at the same periodic sizes.
-# After scipy.signal became a lazy import (~0.8 s less import) whole processes took 0.5-0.9 s less
-# (benchmarks/check_estimates.py), hence 1.5 s and 1.1 ms for the Fourier path.
+# scipy.signal then became a lazy import (~0.8 s of import; in alternating pairs the whole process
+# of farfield_streamfunction fell from a median 3.39 to 3.08 s on a busy machine), and a rerun of
+# benchmarks/check_estimates.py on a quieter machine measured 2.44 / 2.17 / 10.3 / 3.75 s: hence
+# 1.5 s of start-up and 1.1 ms a step for the Fourier path.
 FARFIELD_START_S = 1.5
 FARFIELD_STEP_OVERHEAD_S = {"fd": 0.35e-3, "spectral": 1.1e-3}
 FARFIELD_POINT_STEPS_PER_S = {"fd": 6.3e5, "spectral": 9.0e5}

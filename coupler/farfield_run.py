@@ -42,7 +42,6 @@ class FarfieldDriver(ModelDriver):
         return (f"far field: {self.model.grid.nx} x {self.model.grid.nz} nodes, {steps} steps, "
                 f"wall {wall:.2f} s, {rate:.3g} grid-point-steps/s")
 
-
     def write_run_info(self, path: Path, sim, scene_hash: str) -> None:
         """run_info.json of a far-field run alone (what ``wavecouple report`` reads): grid, steps,
         wall time (the time loop, outputs included), grid-point-steps/s, mean GMRES iterations."""

@@ -22,8 +22,8 @@ def smooth(f: np.ndarray, window: int, order: int, periodic: bool) -> np.ndarray
     """Savitzky-Golay smoothed copy of f (x along axis 0)."""
     if window <= 0:
         return np.array(f, copy=True)
-    # imported here: scipy.signal costs ~0.8 s at import, a third of a short run's whole
-    # process, and only scenes that smooth (or break) need it
+    # imported here: scipy.signal costs ~0.8 s at import, about a quarter of a short run's
+    # whole process, and only scenes that smooth (or break) need it
     from scipy.signal import savgol_filter
 
     return savgol_filter(f, window, order, axis=0, mode="wrap" if periodic else "interp")
