@@ -42,11 +42,15 @@ INTERACTIONS_PER_STEP = {"verlet": 1, "symplectic": 2}
 # took 1.64x a Verlet one (32.2 / 19.6 s), not 2x: with mDBC or an inlet a Verlet step counts
 # as 2 / 1.64 = 1.22 interactions. The dam break (DBC, no inlet) calibrated the 1.
 VERLET_STEP_WITH_OVERHEAD = 1.22
-# resident memory of a `wavecouple run` process before any grid or particle exists (Python,
-# numpy/scipy, numba, xarray, h5py): 190-215 MB measured 2026-12-16 (a 0.05 s dam break peaks at
-# 215 MB, farfield_streamfunction at 231 MB, dingemans_bar at 250 MB)
-PROCESS_BASE_MB = 200.0
-FARFIELD_BYTES_PER_POINT = 2500.0   # sparse operator, LU factors, RK stages
+# resident memory of a `wavecouple run` process beside its grid or particles (Python,
+# numpy/scipy, numba with its loaded kernels, xarray, h5py), measured 2026-12-16: a 0.05 s dam
+# break peaks at 215 MB, farfield_streamfunction at 231 MB, dingemans_bar at 250 MB
+PROCESS_BASE_MB = 220.0
+# far field per grid point (operator pattern and weights, LU factors, Krylov basis, RK stages):
+# building the model and 5 steps added 52.9 MB for 1161 points and 68.5 MB for 3474, of which a
+# fixed part is numba loading its kernels; the difference is 6.7 kB per point (2026-12-16; until
+# then 2500 B, which read 3 MB for farfield_streamfunction)
+FARFIELD_BYTES_PER_POINT = 6700.0
 SPH_BYTES_PER_PARTICLE = 400.0
 # Larger flumes run slower per particle-step (memory traffic). Until 2026-12-14 the exponent was
 # 0.2, fitted to three runs on a partly shared machine (22 s per simulated second at 12,830
