@@ -51,7 +51,9 @@ PROCESS_BASE_MB = 220.0
 # fixed part is numba loading its kernels; the difference is 6.7 kB per point (2026-12-16; until
 # then 2500 B, which read 3 MB for farfield_streamfunction)
 FARFIELD_BYTES_PER_POINT = 6700.0
-SPH_BYTES_PER_PARTICLE = 400.0
+# SPH per particle: the dam break built and stepped 20 times added 63.9 MB at 6,518 particles and
+# 71.9 MB at 23,018 (a fixed part being numba's kernels): 485 B per particle (2026-12-16; was 400)
+SPH_BYTES_PER_PARTICLE = 500.0
 # Larger flumes run slower per particle-step (memory traffic). Until 2026-12-14 the exponent was
 # 0.2, fitted to three runs on a partly shared machine (22 s per simulated second at 12,830
 # particles, 191 s at 46,515, 1,014 s at 108,975). Session 10, both runs alone on 2 threads: the
