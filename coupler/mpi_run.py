@@ -84,6 +84,7 @@ def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_co
         sim.run()
     except BaseException as exc:
         sender.send_error(f"{type(exc).__name__}: {exc}")
+        sender.close()
         raise
     sender.finish()
     return {"role": "farfield", "frames_sent": sender.sent, "bytes_per_frame": sender.bytes_sent / max(sender.sent, 1),

@@ -183,6 +183,11 @@ class FrameSender(Peer):
         self.pending.append((req, done))
         _sleep_poll(lambda: (self._poll_acks(), not self.pending)[1], self.stats, self.check_error,
                     timeout, "the SPH rank to receive the last frames")
+        self.close()
+
+    def close(self) -> None:
+        """Cancel the posted acknowledgement receive (a run that stops early leaves one posted,
+        and MPI_Finalize then reports a pending reference on the communicator)."""
         if self._ack_req is not None:
             self._ack_req.Cancel()
             self._ack_req.Wait()

@@ -71,6 +71,7 @@ def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
     rc, err = _interrupt(cmd, out / "sph_gauges.nc", 3.0)
     assert "(farfield): interrupted" in err and "(sph): interrupted" in err, err
     assert "Traceback" not in err
+    assert "pending" not in err       # no request left posted at MPI_Finalize
     assert rc == EXIT_INTERRUPTED     # mpiexec passes the ranks' 130 on
     for name in ("farfield.nc", "kinematics.nc", "sph_gauges.nc", "sph_diagnostics.nc"):
         with xr.open_dataset(out / name, engine="h5netcdf") as ds:
