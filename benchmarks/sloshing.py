@@ -65,8 +65,8 @@ def main(argv=None):
                       f"{100 * row['decay_per_period']:>15.2f} {100 * row['viscous_decay_per_period']:>17.2f} "
                       f"{wall:>7.1f}", flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(dict(rows=rows, commit=source_version(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
-                                         indent=2))
+    stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    Path(args.out).write_text(json.dumps(dict(rows=rows, commit=source_version(), time=stamp), indent=2))
     print(f"written {args.out}")
 
 

@@ -115,7 +115,8 @@ def main(argv=None):
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     out = dict(rows=rows, peak_rss_bytes=peak, numba_threads_max=max_threads, numba=numba.__version__,
                numpy=np.__version__, python=platform.python_version(), machine=platform.machine(),
-               processor=platform.processor(), commit=source_version(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+               processor=platform.processor(), commit=source_version(),
+               time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                target_particle_steps_per_s_2_threads=11e6, dualsphysics_wall_s=DSPH_WALL_S,
                dualsphysics_steps=DSPH_STEPS, target_speedup=TARGET_SPEEDUP)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -175,8 +176,6 @@ def launched_ranks() -> tuple[int, int]:
     """(ranks, this rank) of the MPI launch this process belongs to, read from the launcher's
     environment (MPICH/Hydra and Slurm: PMI_SIZE, PMI_RANK; Open MPI: OMPI_COMM_WORLD_*), so
     that a one-process scene need not initialise MPI to find out; (1, 0) outside mpiexec."""
-    import os
-
     for size_key, rank_key in (("PMI_SIZE", "PMI_RANK"), ("OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_RANK")):
         try:
             return int(os.environ[size_key]), int(os.environ.get(rank_key, 0))

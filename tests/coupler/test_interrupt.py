@@ -66,7 +66,8 @@ def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
     out = tmp_path / "mpi"
     bin_ = Path(sys.executable).parent
     cmd = [str(bin_ / "mpiexec"), "-n", "2", str(bin_ / "wavecouple"), "run",
-           str(ROOT / "configs" / "coupled_stokes2.toml"), "--out", str(out), "--quiet", "--set", "coupling.transport=mpi", "--set", "sph.dp=0.05",
+           str(ROOT / "configs" / "coupled_stokes2.toml"), "--out", str(out), "--quiet",
+           "--set", "coupling.transport=mpi", "--set", "sph.dp=0.05",
            "--set", "coupling.arrival_threshold=0", "--set", "run.duration=200"]
     rc, err = _interrupt(cmd, out / "sph_gauges.nc", 3.0)
     assert "(farfield): interrupted" in err and "(sph): interrupted" in err, err

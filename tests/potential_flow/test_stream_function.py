@@ -113,7 +113,7 @@ def test_50pct_spectral_16ppw_filtered_no_error_growth_over_50_periods():
     that of periods 11-20 (measured 0.066 % H for both; unfiltered, the top modes grow
     exponentially, 1.26 % by 20 T)."""
     e = error_by_period(periodic_stream_model(0.5, ppw=16, x_derivatives="spectral",
-                                               courant=0.125, spectral_filter=36.0), 50)
+                                              courant=0.125, spectral_filter=36.0), 50)
     assert max(e) < 0.01
     assert max(e[40:]) <= 1.1 * max(e[10:20])
 
