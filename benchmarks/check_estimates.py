@@ -52,10 +52,21 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be at least 1, got {args.repeat}")
-    tmp = Path(tempfile.mkdtemp(prefix="wc_estimates_"))
     if args.scene:
+        from coupler.scene import load_scene
+        from coupler.schema import SceneError
+
         scenes = [Path(s) for s in args.scene]
-    else:
+        for path in scenes:   # every scene checked before any run
+            try:
+                scene = load_scene(path)
+            except SceneError as exc:
+                ap.error(f"--scene {path}: {exc}")
+            if scene.farfield is None or scene.sph is not None:
+                ap.error(f"--scene {path}: a far-field scene without [sph] (the estimate compared is the "
+                         "far field's)")
+    tmp = Path(tempfile.mkdtemp(prefix="wc_estimates_"))
+    if not args.scene:
         scenes = [ROOT / "configs" / f"{s}.toml" for s in SCENES]
         scenes.append(write_scene(SPECTRAL, tmp / "periodic_fenton_spectral_64ppw.toml"))
     rows = [measure(s, args.repeat, tmp) for s in scenes]
