@@ -14,7 +14,7 @@ from pathlib import Path
 
 from coupler.schema import SceneError
 
-from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_STOPPED, interrupted
+from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_STOPPED, interrupted, stopped
 
 
 class _Parser(argparse.ArgumentParser):
@@ -184,11 +184,6 @@ def launched_ranks() -> tuple[int, int]:
     return 1, 0
 
 
-def _is_stop(exc: BaseException) -> bool:
-    names = {"InstabilityError", "GuardError", "SimulationError", "CouplingError"}
-    return type(exc).__name__ in names
-
-
 def _run_mpi(scene, out, progress, args) -> int:
     from mpi4py import MPI
 
@@ -234,7 +229,7 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
         if interrupted(exc):
             return _fail(f"interrupted at t = {sim.model.time:.4f} s; outputs so far are in {out}",
                          EXIT_INTERRUPTED)
-        if _is_stop(exc):
+        if stopped(exc):
             return _fail(f"run stopped: {exc}; outputs so far are in {out}", EXIT_STOPPED)
         raise
     print(summary(sim))

@@ -21,3 +21,14 @@ def interrupted(exc: BaseException | None) -> bool:
         seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__
     return False
+
+
+# Run-time stops that are the physics or the coupling refusing to go on (a blow-up, a guard,
+# a failed peer), not a defect: a message and EXIT_STOPPED, no traceback. Matched by class
+# name so that the CLI needs no numba import to recognise them.
+STOP_ERRORS = frozenset({"InstabilityError", "GuardError", "CouplingError"})
+
+
+def stopped(exc: BaseException) -> bool:
+    """True when ``exc`` is (a subclass of) one of :data:`STOP_ERRORS`."""
+    return any(cls.__name__ in STOP_ERRORS for cls in type(exc).__mro__)

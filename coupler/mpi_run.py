@@ -17,7 +17,7 @@ import traceback
 from pathlib import Path
 
 from coupler.coupled import exchange_interval, interface_grid_for
-from coupler.exit_codes import EXIT_INTERRUPTED, EXIT_STOPPED, interrupted
+from coupler.exit_codes import EXIT_INTERRUPTED, EXIT_STOPPED, interrupted, stopped
 from coupler.interface import InterfaceFrame
 from coupler.sources import InProcessSource, ReceivedSource
 from coupler.transport import (CouplingError, FrameReceiver, FrameSender, check_handshake,
@@ -169,7 +169,7 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
             print(f"{prefix} ({role}): interrupted; outputs so far are in {out}", file=sys.stderr)
             return EXIT_INTERRUPTED
         print(f"{prefix} ({role}): failed: {type(exc).__name__}: {exc}", file=sys.stderr)
-        if type(exc).__name__ not in ("InstabilityError", "GuardError"):
+        if not stopped(exc):
             traceback.print_exc()
         return EXIT_STOPPED
     finally:

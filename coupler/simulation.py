@@ -32,10 +32,6 @@ class ModelDriver:
         return self.model.iteration
 
 
-class SimulationError(RuntimeError):
-    """A run that stopped early: names the time, step and cause."""
-
-
 @dataclass
 class Simulation:
     model: object

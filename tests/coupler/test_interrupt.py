@@ -77,3 +77,18 @@ def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
     for name in ("farfield.nc", "kinematics.nc", "sph_gauges.nc", "sph_diagnostics.nc"):
         with xr.open_dataset(out / name, engine="h5netcdf") as ds:
             assert ds.sizes["time"] >= 1
+
+
+def test_stop_errors_name_the_real_classes():
+    """The CLI recognises stops by class name (no numba import); a renamed class must fail here."""
+    from coupler.exit_codes import STOP_ERRORS, stopped
+    from coupler.transport import CouplingError
+    from potential_flow.errors import InstabilityError
+    from sph.guards import GuardError
+
+    classes = (InstabilityError, GuardError, CouplingError)
+    assert {c.__name__ for c in classes} == STOP_ERRORS
+    assert stopped(InstabilityError("x", time=1.0)) and stopped(CouplingError("x"))
+    assert stopped(GuardError(10, 1.0, "a particle left the domain"))
+    assert stopped(type("FreeSurfaceBlowUp", (InstabilityError,), {})("x"))
+    assert not stopped(RuntimeError("x")) and not stopped(KeyboardInterrupt())
