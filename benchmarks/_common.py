@@ -80,13 +80,23 @@ def source_version() -> str | None:
 
 
 def machine() -> dict:
-    return {"python": platform.python_version(), "machine": platform.machine(), "cores": os.cpu_count(),
+    """Where and from what a result was measured: written into every benchmark's JSON."""
+    try:
+        load = open("/proc/loadavg").read().split()[:3]
+    except OSError:
+        load = None
+    import numpy
+
+    return {"python": platform.python_version(), "numpy": numpy.__version__,
+            "machine": platform.machine(), "platform": platform.platform(),
+            "processor": platform.processor(), "cores": os.cpu_count(), "loadavg": load,
             "date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": source_version()}
 
 
-def write_json(name: str, payload: dict) -> Path:
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"{name}.json"
+def write_json(name: str | Path, payload: dict) -> Path:
+    """``benchmarks/results/NAME.json`` (or the path given), with :func:`machine` first."""
+    path = Path(name) if isinstance(name, Path) or str(name).endswith(".json") else RESULTS / f"{name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"machine": machine(), **payload}, indent=2, default=float))
     return path
 

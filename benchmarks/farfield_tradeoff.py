@@ -22,9 +22,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")   # single-threaded BLAS/FFTW for 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
-import json
 import math
-import platform
 import sys
 import time
 from pathlib import Path
@@ -37,7 +35,7 @@ from potential_flow.waves import limiting_height
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from _common import source_version  # noqa: E402
+from _common import write_json  # noqa: E402
 
 
 def stream_case(order: int, ppw: int, periods: int) -> dict:
@@ -123,15 +121,7 @@ def main(argv=None):
               f"time stepping {ow['wall_s']:.2f} s wall, {ow['cpu_s']:.2f} s CPU "
               f"({ow['point_steps_per_s']:.3e} point-steps/s, "
               f"{ow['mean_gmres_iterations']:.2f} GMRES iterations per solve)")
-    try:
-        load = open("/proc/loadavg").read().split()[:3]
-    except OSError:
-        load = None
-    out = dict(machine=platform.platform(), processor=platform.processor(), loadavg=load,
-               commit=source_version(),
-               periods=a.periods, stream_function_kh1_50pct=rows, oceanwave3d_like=ows)
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(out, indent=2))
+    write_json(Path(a.out), dict(periods=a.periods, stream_function_kh1_50pct=rows, oceanwave3d_like=ows))
     print(f"wrote {a.out}")
 
 

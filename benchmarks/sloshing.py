@@ -12,7 +12,6 @@ benchmarks/results/sloshing.json.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -25,7 +24,7 @@ from coupler.schema import SceneError  # noqa: E402
 from sph.sloshing import sloshing_run  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from _common import source_version  # noqa: E402
+from _common import write_json  # noqa: E402
 
 VISCOSITIES = (("laminar", 0.0), ("artificial", 0.01), ("artificial", 0.02))
 
@@ -64,9 +63,7 @@ def main(argv=None):
                 print(f"{dp:>6.3f} {row['h_over_dp']:>5.2f} {label:>12} {100 * row['period_error']:>8.2f} "
                       f"{100 * row['decay_per_period']:>15.2f} {100 * row['viscous_decay_per_period']:>17.2f} "
                       f"{wall:>7.1f}", flush=True)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    Path(args.out).write_text(json.dumps(dict(rows=rows, commit=source_version(), time=stamp), indent=2))
+    write_json(Path(args.out), dict(rows=rows))
     print(f"written {args.out}")
 
 

@@ -15,15 +15,12 @@ benchmarks/results/sph_throughput.json.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import resource
 import sys
 import time
 from pathlib import Path
 
 import numba
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -33,7 +30,7 @@ from sph.model import SPHModel  # noqa: E402
 from sph.particles import FLUID  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from _common import source_version  # noqa: E402
+from _common import write_json  # noqa: E402
 
 # DualSPHysics 5.4, CPU build, 2 OpenMP threads on this kind of 2-core machine, the same
 # dam break for 1.0 s (issue 3): 334 s, 35,359 Verlet steps; the target is 5x
@@ -113,14 +110,10 @@ def main(argv=None):
             rows.append(run_case(f"still_water_{label}" + ("_f32" if f32 else ""), still_water(dp, f32),
                                  min(2, max_threads), steps=args.steps, float32=f32))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    out = dict(rows=rows, peak_rss_bytes=peak, numba_threads_max=max_threads, numba=numba.__version__,
-               numpy=np.__version__, python=platform.python_version(), machine=platform.machine(),
-               processor=platform.processor(), commit=source_version(),
-               time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-               target_particle_steps_per_s_2_threads=11e6, dualsphysics_wall_s=DSPH_WALL_S,
-               dualsphysics_steps=DSPH_STEPS, target_speedup=TARGET_SPEEDUP)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=2))
+    write_json(Path(args.out), dict(rows=rows, peak_rss_bytes=peak, numba_threads_max=max_threads,
+                                    numba=numba.__version__,
+                                    target_particle_steps_per_s_2_threads=11e6, dualsphysics_wall_s=DSPH_WALL_S,
+                                    dualsphysics_steps=DSPH_STEPS, target_speedup=TARGET_SPEEDUP))
     print(f"peak RSS {peak / 2**20:.0f} MiB; written {args.out}")
 
 
