@@ -1,13 +1,19 @@
-"""`wavecouple check`'s far-field wall-time estimate against whole `wavecouple run` processes.
+"""`wavecouple check`'s wall-time estimates against `wavecouple run`.
 
     python benchmarks/check_estimates.py [--repeat 3] [--scene configs/X.toml ...]
+    python benchmarks/check_estimates.py --sph [--repeat 3]
 
 For each far-field scene (default: the three bundled far-field-only scenes, plus a periodic
 Fourier variant of the stream-function wave) it reads the estimate from
 ``wavecouple check --json`` and times ``wavecouple run --quiet`` as a whole process (start-up
 included, as a user waits for it), ``--repeat`` times. Prints estimate, median measured and
-their ratio, and writes ``benchmarks/results/check_estimates.json``. The constants live in
-``coupler/cost.py``; they are meant to hold within a factor of two.
+their ratio, and writes ``benchmarks/results/check_estimates.json``.
+
+``--sph`` compares the SPH estimate instead, with the SPH loop's own wall time
+(``run_info.json``, start-up excluded) on shortened bundled scenes: the dam break, the
+analytic-source Inlet UW flume at dp 0.04, and the coupled main-job scene in one process
+with its SPH started at t = 0. Writes ``benchmarks/results/check_estimates_sph.json``.
+The constants live in ``coupler/cost.py``; they are meant to hold within a factor of two.
 """
 from __future__ import annotations
 
@@ -44,14 +50,53 @@ def measure(scene: Path, repeat: int, out: Path) -> dict:
                 measured_s=walls, median_s=med, ratio=ff["wall_s"] / med)
 
 
+# (scene, --set overrides): a few thousand steps each, so that a repeat takes about a minute
+SPH_CASES = (("dam_break", ["run.duration=0.3"]),
+             ("stokes2_intermediate", ["sph.dp=0.04", "run.duration=1.5"]),
+             ("coupled_stokes2", ["run.duration=1.5", "coupling.arrival_threshold=0"]))
+
+
+def measure_sph(name: str, sets: list[str], repeat: int, out: Path) -> dict:
+    scene = ROOT / "configs" / f"{name}.toml"
+    flags = [a for kv in sets for a in ("--set", kv)]
+    chk = run_cli(["check", str(scene), "--json", *flags])
+    if chk["rc"] != 0:
+        raise SystemExit(f"check failed on {scene}: {chk['stderr']}")
+    est = json.loads(chk["stdout"])["sph"]
+    walls, steps = [], []
+    for i in range(repeat):
+        run_dir = out / f"{name}_{i}"
+        r = run_cli(["run", str(scene), "--out", str(run_dir), "--quiet", *flags])
+        if r["rc"] != 0:
+            raise SystemExit(f"run failed on {scene}: {r['stderr']}")
+        info = json.loads((run_dir / "run_info.json").read_text())
+        walls.append(info["wall_time_s"])
+        steps.append(info["steps"])
+    med = statistics.median(walls)
+    return dict(scene=name, set=sets, particles=est["particles"]["total"], steps_estimate=est["steps"],
+                steps=steps, estimate_s=est["wall_s"], measured_s=walls, median_s=med,
+                ratio=est["wall_s"] / med)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scene", action="append", default=None,
                     help="a far-field scene file (repeatable); default: the bundled far-field scenes")
+    ap.add_argument("--sph", action="store_true",
+                    help="compare the SPH estimate on shortened bundled scenes instead")
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be at least 1, got {args.repeat}")
+    if args.sph and args.scene:
+        ap.error("--sph runs its own bundled cases; leave out --scene")
+    if args.sph:
+        tmp = Path(tempfile.mkdtemp(prefix="wc_estimates_sph_"))
+        rows = [measure_sph(name, sets, args.repeat, tmp) for name, sets in SPH_CASES]
+        print_table(rows, [("scene", "{}"), ("particles", "{:d}"), ("steps_estimate", "{:d}"),
+                           ("estimate_s", "{:.1f}"), ("median_s", "{:.1f}"), ("ratio", "{:.2f}")])
+        print(f"wrote {write_json('check_estimates_sph', {'repeat': args.repeat, 'rows': rows})}")
+        return 0
     if args.scene:
         from coupler.scene import load_scene
         from coupler.schema import SceneError

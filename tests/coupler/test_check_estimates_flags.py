@@ -14,6 +14,7 @@ SCRIPT = ROOT / "benchmarks" / "check_estimates.py"
     (["--scene", str(ROOT / "configs" / "dam_break.toml")], "a far-field scene without [sph]"),
     (["--scene", str(ROOT / "configs" / "coupled_stokes2.toml")], "a far-field scene without [sph]"),
     (["--repeat", "0"], "--repeat"),
+    (["--sph", "--scene", str(ROOT / "configs" / "farfield_stokes2.toml")], "leave out --scene"),
 ])
 def test_bad_flags_exit_2_before_any_run(args, fragment):
     r = subprocess.run([sys.executable, str(SCRIPT)] + args, capture_output=True, text=True, timeout=120)
