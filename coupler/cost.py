@@ -94,16 +94,31 @@ def farfield_cost(scene) -> dict:
 
 
 def sph_particle_counts(sph) -> dict:
+    """Particles by type, counted as ``sph.geometry`` (tanks) and ``sph.inlet_geometry``
+    (flumes) lay them out, without building them (those modules load numba).
+    tests/coupler/test_cost.py compares the counts with built models."""
     dp = sph.dp
-    if sph.column_width is not None:
-        n_fluid = round(sph.column_width / dp) * round(sph.column_height / dp)
-    else:
-        n_fluid = round(sph.tank_length / dp) * round(sph.water_depth / dp)
-    layers = sph.boundary_layers or math.ceil(sph.support / dp)
-    n_bound = layers * (round(sph.tank_length / dp) + 2 * layers + 2 * round(sph.tank_height / dp))
+    layers = sph.boundary_layers or math.ceil(sph.support / dp - 1e-9)
+    n_depth = round(sph.water_depth / dp)
+    wall = layers * (layers + math.ceil(sph.tank_height / dp - 1e-9))   # one side wall, corner included
     n_buffer = 0
-    if sph.inlet != "none":
-        n_buffer = round(sph.resolved_buffer_width / dp) * round(sph.water_depth / dp)
+    if sph.inlet == "none":
+        if sph.column_width is not None:
+            n_fluid = round(sph.column_width / dp) * round(sph.column_height / dp)
+        else:
+            n_fluid = round(sph.tank_length / dp) * n_depth
+        n_bound = 2 * wall + layers * round(sph.tank_length / dp)
+    else:
+        cols = max(round(sph.resolved_buffer_width / dp), math.ceil(sph.support / dp - 1e-9))
+        if sph.inlet == "inout_u_plus":   # outlet buffer instead of a damping zone and right wall
+            nx = round((sph.tank_length - max(sph.damping_length, cols * dp)) / dp)
+            n_buffer = 2 * cols * n_depth
+            n_bound = layers * (nx + 4 * cols)
+        else:
+            nx = round(sph.tank_length / dp)
+            n_buffer = cols * n_depth
+            n_bound = layers * (nx + 2 * cols) + wall
+        n_fluid = nx * n_depth
     return dict(fluid=n_fluid, boundary=n_bound, buffer=n_buffer, total=n_fluid + n_bound + n_buffer)
 
 
