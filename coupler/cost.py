@@ -83,7 +83,7 @@ def farfield_cost(scene) -> dict:
     L = lay["wavelength"]
     dx = L / ff.points_per_wavelength
     nx = int(round(lay["length"] / dx)) + (0 if ff.boundary == "periodic" else 1)
-    c = L / scene.wave.period if scene.wave.period else math.sqrt(scene.wave.gravity * L / (2 * math.pi))
+    c = L / scene.wave.period_estimate
     dt = ff.dt if ff.dt is not None else ff.courant * dx / c
     dt = min(dt, scene.run.output_interval)
     steps = math.ceil(scene.run.duration / dt)
@@ -146,7 +146,7 @@ def estimated_sph_start(scene) -> float:
     if scene.farfield is None or scene.farfield.boundary == "periodic":
         return 0.0
     lay = scene.farfield_layout()
-    L, T = lay["wavelength"], scene.wave.period
+    L, T = lay["wavelength"], scene.wave.period_estimate
     if not T or lay["inlet_x"] is None:
         return 0.0
     kh = 2 * math.pi * scene.wave.depth / L

@@ -56,7 +56,7 @@ def exchange_interval(scene, farfield_dt: float | None = None) -> float:
         return c.exchange_interval
     if farfield_dt is not None:
         return farfield_dt
-    return scene.wave.period / 100.0
+    return target_wave(scene).period / 100.0
 
 
 def target_wave(scene):
@@ -159,7 +159,7 @@ def make_source(scene, out: Path | None, grid: InterfaceGrid):
         check_kinematics_file(scene)
         return FileSource(scene.coupling.file)
     if scene.farfield is None:
-        ramp = scene.sph.ramp_periods * scene.wave.period
+        ramp = scene.sph.ramp_periods * target_wave(scene).period
         return AnalyticSource(target_wave(scene), grid, exchange_interval(scene), ramp=ramp)
     model, writers = build_farfield_for_coupling(scene, out)
     stepped = FarfieldWithOutputs(model, writers)
@@ -184,7 +184,7 @@ def attach_inlet(scene, model, out: Path | None, source=None):
     if c is not None and c.sph_start is not None and c.ramp_periods > 0:
         from coupler.sources import RampedSource
 
-        source = RampedSource(source, c.sph_start, c.ramp_periods * scene.wave.period)
+        source = RampedSource(source, c.sph_start, c.ramp_periods * target_wave(scene).period)
     kin = make_kinematics(scene, source)
     wave = target_wave(scene)
     make_inlet(model, scene.sph, kin, wave)

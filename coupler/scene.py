@@ -51,6 +51,15 @@ class WaveSection(Section):
             return self.wavelength
         return airy_wavelength(self.depth, self.period, self.gravity)
 
+    @property
+    def period_estimate(self) -> float:
+        """Period: given, or from linear dispersion, T = L / sqrt(g tanh(kh) / k) (validation
+        and cost estimates; a run takes the nonlinear wave's own period from raschii)."""
+        if self.period is not None:
+            return self.period
+        k = 2.0 * math.pi / self.wavelength
+        return self.wavelength / math.sqrt(self.gravity * math.tanh(k * self.depth) / k)
+
 
 @dataclass(frozen=True)
 class BathymetrySection(Section):
