@@ -273,15 +273,12 @@ def build_simulation(scene, out: Path, progress: bool = True):
             from coupler.schema import SceneError
 
             raise SceneError("scene", scene.name, "a [farfield] or an [sph] section")
-        from coupler.farfield_run import FarfieldDriver, aligned_dt, farfield_outputs
+        from coupler.farfield_run import FarfieldDriver, farfield_outputs
+        from coupler.schedules import farfield_step
         from potential_flow.model import PotentialFlowModel
 
         model = PotentialFlowModel.from_scene(scene)
-        intervals = [interval]
-        if scene.kinematics is not None and scene.kinematics.interval is not None:
-            intervals.append(scene.kinematics.interval)
-        if scene.farfield.dt is None:
-            model.dt = aligned_dt(model.dt, min(intervals))
+        model.dt = farfield_step(scene, model.dt)
         driver = FarfieldDriver(model)
         # a fixed dt is the user's: outputs then go to the first step at or after their time
         sim = Simulation(driver, scene.run.duration, writers=farfield_outputs(driver, scene, out, interval),

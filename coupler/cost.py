@@ -78,15 +78,24 @@ def farfield_wall_s(points: int, steps: int, x_derivatives: str = "fd") -> float
 
 
 def farfield_cost(scene) -> dict:
+    """Grid, step and cost of the scene's far field, laid out as ``PotentialFlowModel.from_scene``
+    and ``SigmaGrid.build`` lay it out, with the step the run takes (``farfield_step``)."""
+    from coupler.schedules import farfield_step
+    from potential_flow.waves import scene_wave
+
     lay = scene.farfield_layout()
     ff = scene.farfield
-    L = lay["wavelength"]
-    dx = L / ff.points_per_wavelength
-    nx = int(round(lay["length"] / dx)) + (0 if ff.boundary == "periodic" else 1)
-    c = L / scene.wave.period_estimate
-    dt = ff.dt if ff.dt is not None else ff.courant * dx / c
-    dt = min(dt, scene.run.output_interval)
-    steps = math.ceil(scene.run.duration / dt)
+    periodic = ff.boundary == "periodic"
+    target = scene_wave(scene.wave, not periodic)
+    length = target.length if periodic and ff.length is None else lay["length"]
+    nx = max(4, int(round(length / (target.length / ff.points_per_wavelength))))
+    if not periodic:
+        nx += 1
+    dx = length / (nx if periodic else nx - 1)
+    k, g = target.k, scene.wave.gravity
+    c = math.sqrt(g * math.tanh(k * scene.wave.depth) / k)     # the model's linear phase speed
+    dt = farfield_step(scene, ff.courant * dx / c)
+    steps = math.ceil(scene.run.duration / dt - 1e-9)
     points = nx * ff.nz
     return dict(nx=nx, nz=ff.nz, dx=dx, dt=dt, steps=steps, points=points,
                 wall_s=farfield_wall_s(points, steps, ff.x_derivatives),

@@ -105,14 +105,12 @@ class FarfieldWithOutputs:
 
 def build_farfield_for_coupling(scene, out: Path | None):
     """The far-field model (dt aligned to the exchange interval) and, with ``out``, its writers."""
-    from coupler.farfield_run import FarfieldDriver, aligned_dt, farfield_outputs
+    from coupler.farfield_run import FarfieldDriver, farfield_outputs
+    from coupler.schedules import farfield_step
     from potential_flow.model import PotentialFlowModel
 
     model = PotentialFlowModel.from_scene(scene)
-    if scene.coupling is not None and scene.coupling.exchange_interval is not None and scene.farfield.dt is None:
-        model.dt = aligned_dt(model.dt, scene.coupling.exchange_interval)
-    elif scene.farfield.dt is None:
-        model.dt = aligned_dt(model.dt, scene.run.output_interval)
+    model.dt = farfield_step(scene, model.dt)
     writers = farfield_outputs(FarfieldDriver(model), scene, out, scene.run.output_interval) if out else []
     return model, writers
 

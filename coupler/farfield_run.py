@@ -10,21 +10,14 @@ iterations, residual, dt.
 """
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 
 import numpy as np
 
 from coupler.output import TimeSeriesFile
-from coupler.schedules import TimeInterval, step_toward
+from coupler.schedules import TimeInterval, aligned_dt, step_toward  # noqa: F401 (aligned_dt: re-export)
 from coupler.simulation import ModelDriver
-
-
-def aligned_dt(dt: float, interval: float) -> float:
-    """The largest dt <= ``dt`` that divides ``interval`` into whole steps."""
-    n = max(1, math.ceil(interval / dt - 1e-9))
-    return interval / n
 
 
 class FarfieldDriver(ModelDriver):

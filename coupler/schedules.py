@@ -1,6 +1,7 @@
 """Schedules that decide when a writer or callback runs (Oceananigans style)."""
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -11,6 +12,29 @@ def step_toward(dt: float, dt_max: float) -> float:
     (within 1e-9 dt), else ``dt_max``. A step of dt - 1e-15 would be a different step
     (the far field restarts its solver history on a new dt)."""
     return dt if dt_max >= dt * (1 - 1e-9) else dt_max
+
+
+def aligned_dt(dt: float, interval: float) -> float:
+    """The largest dt <= ``dt`` that divides ``interval`` into whole steps."""
+    n = max(1, math.ceil(interval / dt - 1e-9))
+    return interval / n
+
+
+def farfield_step(scene, dt: float) -> float:
+    """The far-field step a run takes: a fixed ``farfield.dt`` as given; a Courant step
+    ``dt`` shortened to divide the interval its frames are due at (a standalone run: the
+    output interval, or the kinematics interval where shorter; beside SPH: the coupling's
+    exchange interval where set, else the output interval), so that every frame lands on a
+    step. `wavecouple check` and the run both call this."""
+    if scene.farfield.dt is not None:
+        return float(scene.farfield.dt)
+    interval = scene.run.output_interval
+    if scene.sph is None:
+        if scene.kinematics is not None and scene.kinematics.interval is not None:
+            interval = min(interval, scene.kinematics.interval)
+    elif scene.coupling is not None and scene.coupling.exchange_interval is not None:
+        interval = scene.coupling.exchange_interval
+    return aligned_dt(dt, interval)
 
 
 @dataclass

@@ -41,3 +41,35 @@ def built_counts(scene) -> dict:
 def test_estimated_counts_equal_the_built_particles(name, sets):
     scene = load_scene(CONFIGS / f"{name}.toml", sets)
     assert sph_particle_counts(scene.sph) == built_counts(scene)
+
+
+@pytest.mark.parametrize("name, sets", [
+    ("farfield_stokes2", []),                     # Courant dt 0.0625 s, outputs every 0.1 s: 0.05 s
+    ("dingemans_bar", []),
+    ("farfield_streamfunction", []),              # a fixed farfield.dt
+    ("farfield_stokes2", ["farfield.boundary='periodic'", "farfield.courant=0.3", "gauges.x=[1.0]"]),
+    ("farfield_stokes2", ["wave.theory='fenton'", "farfield.points_per_wavelength=20"]),
+    ("coupled_stokes2", []),
+    ("coupled_stokes2", ["coupling.exchange_interval=0.03"]),
+])
+def test_estimated_farfield_grid_and_step_are_the_runs(name, sets, tmp_path):
+    """check's grid and dt are those the run builds and steps with (a Courant step is
+    shortened to land on the frames: check printed 640 steps of 0.0625 s for
+    farfield_stokes2, whose run took 800 of 0.05 s)."""
+    from coupler.cost import farfield_cost
+
+    scene = load_scene(CONFIGS / f"{name}.toml", sets)
+    est = farfield_cost(scene)
+    if scene.sph is None:
+        from coupler.build import build_simulation
+        from coupler.restart import output_files
+
+        with output_files(resume=False):
+            sim, _ = build_simulation(scene, tmp_path, False)
+        model = sim.model.model
+    else:
+        from coupler.coupled import build_farfield_for_coupling
+
+        model, _ = build_farfield_for_coupling(scene, None)
+    assert (est["nx"], est["nz"]) == (model.grid.nx, model.grid.nz)
+    assert est["dt"] == pytest.approx(model.dt, rel=1e-12)
