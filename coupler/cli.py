@@ -149,15 +149,36 @@ def cmd_check(args) -> int:
     return 0
 
 
+def output_folder(text: str | None, scene_name: str) -> Path:
+    """``--out`` (default runs/<scene name>); a path that cannot be a folder is refused
+    before any work."""
+    if text is not None and not text.strip():
+        raise SceneError("--out", text, "a folder path (leave --out out for runs/<scene name>)")
+    out = Path(text) if text is not None else Path("runs") / scene_name
+    if out.exists() and not out.is_dir():
+        raise SceneError("--out", str(out), "a folder; this path is a file")
+    return out
+
+
+def create_output_folder(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SceneError("--out", str(out), f"a folder that can be created ({exc.strerror})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise SceneError("--out", str(out), "a folder this user can write to")
+
+
 def cmd_run(args) -> int:
     scene = _load(args)
-    out = Path(args.out) if args.out else Path("runs") / scene.name
+    out = output_folder(args.out, scene.name) if args.restart is None else Path(args.restart)
     progress = scene.run.progress and not args.quiet
     if scene.run.threads:   # on every rank of an MPI run too
         import numba
 
         numba.set_num_threads(min(scene.run.threads, numba.config.NUMBA_NUM_THREADS))
     if scene.coupling is not None and scene.coupling.transport == "mpi":
+        create_output_folder(out)
         return _run_mpi(scene, out, progress, args)
     ranks, rank = launched_ranks()
     if ranks > 1:   # every rank would run the whole scene and write the same files
@@ -169,6 +190,7 @@ def cmd_run(args) -> int:
         message = (f"started on {ranks} MPI ranks, but {what}: each rank would run it and write the "
                    f"same files in {out}. Run it without mpiexec{fix}")
         return _fail(message, EXIT_BAD_INPUT) if rank == 0 else EXIT_BAD_INPUT
+    create_output_folder(out)
     return _run_scene(scene, out, progress, restart=args.restart)
 
 

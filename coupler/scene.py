@@ -242,6 +242,13 @@ def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) ->
         raise SceneError("scene", str(path), "an existing TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise SceneError("scene", str(path), f"valid TOML ({exc})") from None
+    except IsADirectoryError:
+        raise SceneError("scene", str(path), "a TOML file, not a folder (the bundled scenes are "
+                                             "configs/*.toml)") from None
+    except UnicodeDecodeError:
+        raise SceneError("scene", str(path), "a UTF-8 text (TOML) file") from None
+    except OSError as exc:
+        raise SceneError("scene", str(path), f"a readable TOML file ({exc.strerror})") from None
     return scene_from_dict(apply_overrides(raw, overrides), name=path.stem)
 
 

@@ -28,7 +28,9 @@ class SceneError(ValueError):
         self.key = key
         self.value = value
         self.allowed = allowed
-        super().__init__(f"scene key '{key}' = {value!r} is not allowed: {allowed}")
+        what = ("option" if key.startswith("-") else "argument" if key in ("scene", "report DIR")
+                else "scene key")
+        super().__init__(f"{what} '{key}' = {value!r} is not allowed: {allowed}")
 
 
 def option(default: Any = dataclasses.MISSING, *, doc: str = "", units: str = "",

@@ -264,7 +264,7 @@ def test_fuzzed_scene_files_never_traceback(tmp_path, capsys, lines):
     err = capsys.readouterr().err
     assert code in (0, 2)
     if code == 2:
-        assert "scene key '" in err and "Traceback" not in err
+        assert ("scene key '" in err or "argument 'scene'" in err) and "Traceback" not in err
 
 
 def test_check_advises_against_sigma_stencils_spanning_the_column(capsys):
@@ -297,3 +297,25 @@ def test_check_advises_finer_interface_columns_than_the_far_field_dx(capsys):
     assert 0.25 < dx <= 0.3266
     loss = 1 - math.cos(math.pi * dx / 5.2255)
     assert f"by up to {100 * loss:.2g} %" in line and "coupling.interface_dx" in line
+
+
+def test_unusable_out_or_scene_path_exits_2_before_any_work(tmp_path):
+    """--out that is a file, under a file, or empty; a folder or a binary file as the scene:
+    exit 2 naming the option, no traceback, nothing run."""
+    import subprocess
+    import sys
+
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "farfield_stokes2.toml")
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    cases = [(["run", scene, "--out", str(a_file)], "'--out'", "this path is a file"),
+             (["run", scene, "--out", str(a_file / "sub")], "'--out'", "a folder that can be created"),
+             (["run", scene, "--out", ""], "'--out'", "a folder path"),
+             (["check", str(tmp_path)], "argument 'scene'", "not a folder"),
+             (["check", sys.executable], "argument 'scene'", "UTF-8")]
+    for args, key, fragment in cases:
+        r = subprocess.run([sys.executable, "-m", "coupler.cli", *args], capture_output=True, text=True,
+                           timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        assert key in r.stderr and fragment in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert not (tmp_path / "a_file").is_dir() and list(tmp_path.iterdir()) == [a_file]
