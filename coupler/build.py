@@ -95,6 +95,10 @@ def advice(scene, damping_reflection=None) -> list[str]:
     lines += buffer_advice(scene)
     lines += circulation_advice(scene)
     lines += interface_spacing_advice(scene)
+    from coupler.coupled import inlet_reach_advice
+
+    lines += inlet_reach_advice(scene)
+    lines += gauge_zone_advice(scene)
     return lines
 
 
@@ -126,6 +130,29 @@ def circulation_advice(scene) -> list[str]:
 
 
 INTERFACE_LOSS_ADVICE = 0.005
+
+
+def gauge_zone_advice(scene) -> list[str]:
+    """Gauges (and an SPH inlet) inside a relaxation zone measure the blend toward the target
+    (generation) or toward still water (absorption), not the computed wave."""
+    ff = scene.farfield
+    if ff is None or scene.wave is None or ff.boundary == "periodic":
+        return []
+    lay = scene.farfield_layout()
+    gen, length = lay["generation"], lay["length"]
+    x_abs = length - lay["absorption"]
+    lines = []
+    points = [(f"gauges.x[{i}]", x) for i, x in enumerate(scene.gauges.x)] if scene.gauges is not None else []
+    if lay["inlet_x"] is not None:
+        points.append(("coupling.inlet_x", lay["inlet_x"]))
+    for key, x in points:
+        if x < gen:
+            lines.append(f"{key} = {x:g} m lies in the generation zone (0-{gen:.4g} m), where the far field is "
+                         "relaxed toward the target wave: it measures the blend, not the computed wave")
+        elif x > x_abs and lay["absorption"] > 0:
+            lines.append(f"{key} = {x:g} m lies in the absorption zone ({x_abs:.4g}-{length:.4g} m), where the "
+                         "wave is damped toward still water")
+    return lines
 
 
 def interface_spacing_advice(scene) -> list[str]:

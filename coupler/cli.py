@@ -126,7 +126,7 @@ def cmd_check(args) -> int:
         f = report["farfield"]
         lay = f["layout"]
         print(f"far field: domain {lay['length']:.3f} m (generation {lay['generation']:.3f} m, absorption "
-              f"{lay['absorption']:.3f} m), L = {lay['wavelength']:.4f} m")
+              f"{lay['absorption']:.3f} m; length from {lay['sized_by']}), L = {lay['wavelength']:.4f} m")
         print(f"  grid {f['nx']} x {f['nz']} = {f['points']} points, dx = {f['dx']:.4g} m, dt = {f['dt']:.4g} s, "
               f"{f['steps']} steps")
         print(f"  expected wall time ~{f['wall_s']:.1f} s, memory ~{f['memory_mb']:.0f} MB "

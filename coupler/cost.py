@@ -152,16 +152,28 @@ def estimated_sph_start(scene) -> float:
     fixed = fixed_sph_start(scene)
     if fixed is not None:
         return fixed
-    if scene.farfield is None or scene.farfield.boundary == "periodic":
-        return 0.0
+    t = linear_arrival_time(scene)
+    return 0.0 if t is None else min(t, scene.run.duration)
+
+
+def linear_arrival_time(scene) -> float | None:
+    """Half the far-field ramp plus the travel from the generation zone's end to the SPH
+    inlet at the linear group velocity (:func:`estimated_sph_start`, not clipped to the run);
+    None without a non-periodic far field and an inlet."""
+    if scene.farfield is None or scene.farfield.boundary == "periodic" or scene.wave is None:
+        return None
     lay = scene.farfield_layout()
     L, T = lay["wavelength"], scene.wave.period_estimate
-    if not T or lay["inlet_x"] is None:
-        return 0.0
-    kh = 2 * math.pi * scene.wave.depth / L
-    cg = L / T * 0.5 * (1 + 2 * kh / math.sinh(2 * kh))
-    t = 0.5 * scene.farfield.ramp_periods * T + max(lay["inlet_x"] - lay["generation"], 0.0) / cg
-    return min(t, scene.run.duration)
+    if lay["inlet_x"] is None:
+        return None
+    return 0.5 * scene.farfield.ramp_periods * T + max(lay["inlet_x"] - lay["generation"], 0.0) \
+        / linear_group_velocity(L, T, scene.wave.depth)
+
+
+def linear_group_velocity(L: float, T: float, depth: float) -> float:
+    """c_g = c (1 + 2kh / sinh 2kh) / 2, c = L / T."""
+    kh = 2 * math.pi * depth / L
+    return L / T * 0.5 * (1 + 2 * kh / math.sinh(2 * kh))
 
 
 def sph_cost(scene) -> dict:

@@ -184,7 +184,8 @@ class Scene:
         ff = self.farfield
         if ff.boundary == "periodic":
             length = ff.length if ff.length is not None else L
-            return dict(length=length, generation=0.0, absorption=0.0, inlet_x=None, wavelength=L)
+            return dict(length=length, generation=0.0, absorption=0.0, inlet_x=None, wavelength=L,
+                        sized_by="farfield.length" if ff.length is not None else "one wavelength (periodic)")
         if ff.boundary == "walls":
             gen = ff.generation_zone if ff.generation_zone is not None else 0.0
             absz = ff.absorption_zone if ff.absorption_zone is not None else 0.0
@@ -194,17 +195,25 @@ class Scene:
             gen = ff.generation_zone if ff.generation_zone is not None else 2 * L
             absz = ff.absorption_zone if ff.absorption_zone is not None else 2 * L
         inlet_x = None
-        needed = gen + L  # at least one wavelength of working region
+        # the working region between the zones: at least one wavelength, half a wavelength past
+        # the last gauge and the SPH inlet, and up to the end of the bathymetry's breakpoints
+        then = ", then the absorption zone"
+        needs = [(gen + L, "one wavelength past the generation zone" + then)]
         if self.gauges is not None and self.gauges.x:
-            needed = max(needed, max(self.gauges.x) + 0.5 * L)
+            needs.append((max(self.gauges.x) + 0.5 * L, "half a wavelength past the last gauge" + then))
         if self.sph is not None:
             inlet_x = (self.coupling.inlet_x if self.coupling is not None and self.coupling.inlet_x is not None
                        else gen + L)
-            needed = max(needed, inlet_x + 0.5 * L)
+            needs.append((inlet_x + 0.5 * L, "half a wavelength past the SPH inlet" + then))
         if self.bathymetry is not None:
-            needed = max(needed, self.bathymetry.x[-1] - absz)
-        length = ff.length if ff.length is not None else needed + absz
-        return dict(length=length, generation=gen, absorption=absz, inlet_x=inlet_x, wavelength=L)
+            needs.append((self.bathymetry.x[-1] - absz, "the bathymetry's last breakpoint"))
+        needed, why = max(needs, key=lambda n: n[0])
+        if ff.length is not None:
+            length, sized_by = ff.length, "farfield.length"
+        else:
+            length, sized_by = needed + absz, why
+        return dict(length=length, generation=gen, absorption=absz, inlet_x=inlet_x, wavelength=L,
+                    sized_by=sized_by)
 
 
 def _parse_value(text: str) -> Any:
@@ -383,6 +392,9 @@ def _validate_farfield(s: Scene) -> None:
                          f"generation + absorption zones shorter than the domain ({length:.4g} m)")
     if s.gauges is not None:
         for i, x in enumerate(s.gauges.x):
+            if x < 0.0 and ff.length is None and ff.boundary != "periodic":
+                raise SceneError(f"gauges.x[{i}]", x, "x >= 0 (the far field starts at x = 0; without "
+                                 "farfield.length it extends to hold every gauge)")
             if not (0.0 <= x <= length):
                 raise SceneError(f"gauges.x[{i}]", x, f"inside the far-field domain, 0 <= x <= {length:.4g} m")
     if s.kinematics is not None:

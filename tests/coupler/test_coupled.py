@@ -86,13 +86,41 @@ def test_sph_waits_for_the_far_field_wave(tmp_path):
 
 
 def test_sph_that_the_wave_never_reaches_does_not_run_and_says_so(tmp_path, capsys):
+    """Linear theory has the wave at the inlet by 3.4 s, but 99 % of H/2 is not reached by 4 s."""
     out = tmp_path / "never"
-    assert main(["run", str(SCENE), "--out", str(out), "--set", "sph.dp=0.05", "--set", "run.duration=2.0",
+    assert main(["run", str(SCENE), "--out", str(out), "--set", "sph.dp=0.05", "--set", "run.duration=4.0",
                  "--set", "coupling.arrival_threshold=0.99", "--quiet"]) == 0
-    assert "did not reach the SPH inlet by t = 2 s" in capsys.readouterr().err
+    assert "did not reach the SPH inlet by t = 4 s" in capsys.readouterr().err
     info = json.loads((out / "run_info.json").read_text())
-    assert info["steps"] == 0 and info["sph_start_s"] == pytest.approx(2.0)
+    assert info["steps"] == 0 and info["sph_start_s"] == pytest.approx(4.0)
     assert not (out / "drift.nc").exists() and (out / "farfield.nc").exists()
+
+
+@pytest.mark.parametrize("sets, fragment", [(["run.duration=2.0"], "t = 3.4 s by linear theory, after "
+                                            "run.duration = 2 s"),
+                                            (["coupling.inlet_x=100"], "at most about 44.1 m")])
+def test_check_warns_of_an_inlet_the_wave_cannot_reach_in_the_run(capsys, sets, fragment):
+    """By linear theory the wave reaches x = 13 m at 3.4 s and x = 100 m at 50 s: with the SPH
+    waiting for it, a 2 s run, or an inlet at 100 m in a 20 s run, never starts the SPH (the
+    second once 'started' it at 2.3 s on a disturbance near the absorption zone)."""
+    args = [a for kv in ["sph.dp=0.05", *sets] for a in ("--set", kv)]
+    assert main(["check", str(SCENE), *args]) == 0
+    out = capsys.readouterr().out
+    assert "advice: coupling.inlet_x" in out and "SPH will not run" in out and fragment in out
+    assert main(["check", str(SCENE), "--set", "sph.dp=0.05"]) == 0
+    assert "SPH will not run" not in capsys.readouterr().out
+
+
+def test_check_warns_of_gauges_in_the_relaxation_zones(capsys):
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "farfield_stokes2.toml")
+    assert main(["check", scene, "--set", "gauges.x=[1.0,15.0]", "--set", "farfield.length=24.0"]) == 0
+    out = capsys.readouterr().out
+    assert "advice: gauges.x[0] = 1 m lies in the generation zone" in out
+    assert "advice: gauges.x[1] = 15 m lies in the absorption zone" in out
+    assert "length from farfield.length" in out
+    assert main(["check", scene]) == 0
+    out = capsys.readouterr().out
+    assert "lies in the" not in out and "length from half a wavelength past the last gauge" in out
 
 
 def test_file_source_run_matches_inprocess(inprocess_run, tmp_path):

@@ -54,7 +54,8 @@ def test_base_scene_loads_and_is_frozen():
     ({"farfield__points_per_wavelength": 5}, "farfield.points_per_wavelength", ">= 6"),
     ({"wave__height": 0.9}, "wave.height", "breaking limit"),
     ({"wave__theory": "cnoidal"}, "wave.theory", "one of"),
-    ({"gauges__x": [-1.0]}, "gauges.x[0]", "inside the far-field domain"),
+    ({"gauges__x": [-1.0]}, "gauges.x[0]", "x >= 0 (the far field starts at x = 0"),
+    ({"gauges__x": [1.0, 30.0], "farfield__length": 25.0}, "gauges.x[1]", "0 <= x <= 25 m"),
     ({"gauges__x": ["a"]}, "gauges.x[0]", "number"),
     ({"wave__theory": "airy", "wave__height": 0.15}, "wave.theory", "steepness"),
 ])
