@@ -225,9 +225,10 @@ def buffer_advice(scene) -> list[str]:
 
 def damping_reflection_of(scene):
     """Linear-theory reflection (``sph.damping_reflection.ReflectionResult``) of the scene's
-    damping zone for its wave, or None when the scene has no zone, no inlet or no wave."""
+    damping zone for its wave, or None when the scene has no zone, no inlet or no wave (InOut U+
+    has an outlet buffer in place of the damping zone, ``sph.inlet_geometry``)."""
     sph = scene.sph
-    if sph is None or sph.inlet == "none" or sph.damping_length <= 0 or scene.wave is None:
+    if sph is None or sph.inlet in ("none", "inout_u_plus") or sph.damping_length <= 0 or scene.wave is None:
         return None
     from coupler.coupled import target_wave
     from sph.damping import DampingZone

@@ -135,6 +135,10 @@ def test_check_reports_damping_zone_reflection_and_advises_on_strong_ones(capsys
     assert 0.04 < report["sph"]["damping_reflection"] < 0.07
     (line,) = report["advice"]
     assert "sph.damping_strength = 10" in line and "sph.damping_length = " in line and "gives" in line
+    # InOut U+ replaces the damping zone by its outlet buffer: no zone to report
+    assert main(["check", scene, "--json", "--set", "sph.inlet=inout_u_plus"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["sph"]["damping_reflection"] is None and report["sph"]["particles"]["buffer"] > 0
 
 
 def test_artificial_viscosity_loss_against_lamb():
