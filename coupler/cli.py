@@ -266,6 +266,9 @@ def cmd_report(args) -> int:
     for d in dirs:
         if not d.is_dir():
             raise SceneError("report DIR", str(d), "an existing run folder")
+        if not ((d / "run_info.json").exists() or any(d.glob("*.nc")) or any(d.glob("*.h5part"))):
+            raise SceneError("report DIR", str(d), "a run folder: this one holds no run_info.json and no "
+                                                   "output files (*.nc, *.h5part)")
     out = Path(args.out) if args.out else dirs[0]
     for line in make_report(dirs, out):
         print(line)

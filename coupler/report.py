@@ -37,6 +37,52 @@ def _open(path):
     return xr.open_dataset(path, engine="h5netcdf")
 
 
+def _file_hash(path: Path) -> str | None:
+    """The scene hash an output file was written with: NetCDF ``scene_sha256``, H5Part the
+    SHA-256 of its ``scene`` attribute (the same canonical JSON); None if unreadable."""
+    import hashlib
+
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            h = f.attrs.get("scene_sha256")
+            if h is not None:
+                return h.decode() if isinstance(h, bytes) else str(h)
+            scene = f.attrs.get("scene")
+            if scene is not None:
+                scene = scene.decode() if isinstance(scene, bytes) else str(scene)
+                return hashlib.sha256(scene.encode()).hexdigest()
+    except OSError:
+        return None
+    return None
+
+
+def _run_hash(d: Path) -> str | None:
+    info = d / "run_info.json"
+    if not info.exists():
+        return None
+    try:
+        return json.loads(info.read_text()).get("scene_sha256")
+    except json.JSONDecodeError:
+        return None
+
+
+def _current(path: Path) -> bool:
+    """``path`` exists and belongs to the last run in its folder (the scene of run_info.json):
+    a run into a folder that held another scene's run leaves that run's other files behind."""
+    if not path.exists():
+        return False
+    run = _run_hash(path.parent)
+    return run is None or _file_hash(path) in (run, None)
+
+
+def stale_outputs(d: Path) -> list[str]:
+    """Output files in ``d`` written by a scene other than the last run's."""
+    files = sorted(list(d.glob("*.nc")) + list(d.glob("*.h5part")))
+    return [f.name for f in files if not _current(f)]
+
+
 def _scene_of(ds) -> dict:
     try:
         return json.loads(ds.attrs.get("scene", "{}"))
@@ -94,8 +140,8 @@ def run_summary(d: Path, keep_history: bool = False) -> dict:
     info = d / "run_info.json"
     if info.exists():
         out.update(json.loads(info.read_text()))
-    gfile = d / "sph_gauges.nc" if (d / "sph_gauges.nc").exists() else d / "gauges.nc"
-    if gfile.exists():
+    gfile = d / "sph_gauges.nc" if _current(d / "sph_gauges.nc") else d / "gauges.nc"
+    if _current(gfile):
         with _open(gfile) as ds:
             scene = _scene_of(ds)
             wave = _wave_from_scene(scene)
@@ -119,13 +165,13 @@ def run_summary(d: Path, keep_history: bool = False) -> dict:
                         row["mean_level_change"] = float(hist["mean_level"][-1] - hist["mean_level"][0])
                     rows.append(row)
                 out["gauges"] = rows
-    if (d / "drift.nc").exists():
+    if _current(d / "drift.nc"):
         with _open(d / "drift.nc") as ds:
             out["drift_error_buffer"] = float(ds.attrs.get("buffer_depth_averaged_error", np.nan))
             out["drift_error_fluid"] = float(ds.attrs.get("fluid_depth_averaged_error", np.nan))
             if "buffer_resident_depth_averaged_error" in ds.attrs:
                 out["drift_error_buffer_resident"] = float(ds.attrs["buffer_resident_depth_averaged_error"])
-    if (d / "sph_diagnostics.nc").exists():
+    if _current(d / "sph_diagnostics.nc"):
         with _open(d / "sph_diagnostics.nc") as ds:
             tm = ds["total_mass"].values if "total_mass" in ds else ds["fluid_mass"].values
             out["mass_change"] = float(tm[-1] / tm[0] - 1.0) if tm.size else float("nan")
@@ -157,8 +203,8 @@ def _plot_gauges(dirs, out: Path, lines: list) -> None:
 
     series = []
     for d in dirs:
-        f = d / "sph_gauges.nc" if (d / "sph_gauges.nc").exists() else d / "gauges.nc"
-        if f.exists():
+        f = d / "sph_gauges.nc" if _current(d / "sph_gauges.nc") else d / "gauges.nc"
+        if _current(f):
             with _open(f) as ds:
                 series.append((d.name, ds.load()))
     if not series:
@@ -193,7 +239,7 @@ def _plot_drift(dirs, out: Path, lines: list) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    found = [(d.name, d / "drift.nc") for d in dirs if (d / "drift.nc").exists()]
+    found = [(d.name, d / "drift.nc") for d in dirs if _current(d / "drift.nc")]
     if not found:
         return
     fig, ax = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
@@ -216,7 +262,7 @@ def _plot_displacement(d: Path, out: Path, lines: list) -> None:
     from coupler.output.h5part import count_steps, read_step
 
     f = d / "particles.h5part"
-    if not f.exists() or count_steps(f) < 2:
+    if not _current(f) or count_steps(f) < 2:
         return
     import matplotlib
 
@@ -243,7 +289,7 @@ def _plot_mass(dirs, out: Path, lines: list) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    found = [(d.name, d / "sph_diagnostics.nc") for d in dirs if (d / "sph_diagnostics.nc").exists()]
+    found = [(d.name, d / "sph_diagnostics.nc") for d in dirs if _current(d / "sph_diagnostics.nc")]
     if not found:
         return
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -269,7 +315,7 @@ def _plot_history(dirs, rows: list[dict], out: Path, lines: list) -> None:
     panels = [(r["run"], g["x"], g["_history"]) for r in rows for g in r.get("gauges", []) if "_history" in g]
     buffers = []
     for d in dirs:
-        if (d / "sph_diagnostics.nc").exists():
+        if _current(d / "sph_diagnostics.nc"):
             with _open(d / "sph_diagnostics.nc") as ds:
                 if "n_buffer" in ds and ds.sizes["time"] and ds["n_buffer"].values[0] > 0:
                     buffers.append((d.name, ds["time"].values, buffer_fill(ds["n_buffer"].values)))
@@ -300,7 +346,7 @@ def _plot_mean_drift(d: Path, out: Path, lines: list, max_periods: int = 5) -> N
     from coupler.scene import scene_from_dict
 
     f, g = d / "particles.h5part", d / "sph_gauges.nc"
-    if not (f.exists() and g.exists()):
+    if not (_current(f) and _current(g)):
         return
     with _open(g) as ds:
         scene = _scene_of(ds)
@@ -371,9 +417,27 @@ def format_table(rows: list[dict]) -> list[str]:
     return lines
 
 
+def _json_safe(value):
+    """NaN and infinities as null (strict JSON has no NaN), numpy scalars as numbers."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
 def make_report(dirs: list[Path], out: Path) -> list[str]:
     out.mkdir(parents=True, exist_ok=True)
     lines: list[str] = []
+    for d in dirs:
+        stale = stale_outputs(d)
+        if stale:
+            lines.append(f"{d}: ignored {', '.join(stale)}: written by another scene than the last run's "
+                         "(run_info.json)")
     rows = [run_summary(d, keep_history=True) for d in dirs]
     _plot_gauges(dirs, out, lines)
     _plot_drift(dirs, out, lines)
@@ -385,6 +449,6 @@ def make_report(dirs: list[Path], out: Path) -> list[str]:
     for r in rows:
         for g in r.get("gauges", []):
             g.pop("_history", None)
-    (out / "summary.json").write_text(json.dumps(rows, indent=2, default=float))
+    (out / "summary.json").write_text(json.dumps(_json_safe(rows), indent=2, allow_nan=False))
     lines.append(f"wrote {out / 'summary.json'}")
     return format_table(rows) + lines

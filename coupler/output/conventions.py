@@ -38,6 +38,12 @@ CF: dict[str, dict[str, str]] = {
     "drift_fluid": dict(units="m s-1", long_name="mean horizontal drift velocity of fluid-domain particles"),
     "drift_analytic": dict(units="m s-1", long_name="Lagrangian mean velocity u_SD + U of the source's wave "
                                                    "(U: its Eulerian mean current)"),
+    "count_buffer": dict(units="1", long_name="buffer-zone particles in the depth bin"),
+    "count_fluid": dict(units="1", long_name="fluid-domain particles in the depth bin"),
+    "count_buffer_resident": dict(units="1", long_name="buffer-zone particles in the depth bin that are still "
+                                                       "buffer particles at the end"),
+    "probe_x": dict(units="m", long_name="horizontal position of the velocity probe"),
+    "probe_z": dict(units="m", long_name="height of the velocity probe above the bed"),
     "stokes_drift": dict(units="m s-1", long_name="second-order Stokes drift c (ak)^2 cosh(2k(h+z))/(2 sinh^2 kh)"),
 }
 

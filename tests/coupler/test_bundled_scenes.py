@@ -39,4 +39,24 @@ def test_bundled_scene_checks_and_runs(name, tmp_path):
     run = _cli("run", scene, "--out", str(tmp_path / name), "--quiet", *sets)
     assert run.returncode == 0, run.stderr[-3000:]
     assert "Traceback" not in run.stderr
-    assert any((tmp_path / name).glob("*.nc"))
+    files = sorted((tmp_path / name).glob("*.nc"))
+    assert files
+    _assert_cf_annotated(files)
+
+
+def _assert_cf_annotated(files) -> None:
+    """Every variable and coordinate has a long_name, every non-index one units too, no time
+    series is all NaN (sph_diagnostics' total_mass was, in closed tanks), and the resolved
+    scene is in the global attributes."""
+    import numpy as np
+    import xarray as xr
+
+    for path in files:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            assert "scene" in ds.attrs and "scene_sha256" in ds.attrs, path.name
+            for name, var in {**ds.coords, **ds.data_vars}.items():
+                assert "long_name" in var.attrs, (path.name, name)
+                if name not in ("gauge", "probe", "column", "level") and var.dtype.kind == "f":
+                    assert "units" in var.attrs, (path.name, name)
+                if name in ds.data_vars and "time" in var.dims and var.size and var.dtype.kind == "f":
+                    assert not np.isnan(var.values).all(), (path.name, name, "all NaN")

@@ -28,3 +28,31 @@ def test_report_of_a_farfield_run_has_no_sph_quantities(tmp_path, capsys):
     assert abs(amp) < 2.0                          # the README's far-field wave at its first gauge
     h, w = mpimg.imread(run / "history.png").shape[:2]
     assert w / h < 3.6                             # three panels (no buffer fill), not four
+
+
+def test_report_ignores_files_an_earlier_scene_left_in_the_folder(tmp_path, capsys):
+    """An SPH run, then a far-field run into the same folder: the SPH files stay (nothing written
+    is deleted) but belong to another scene, and the report says so and leaves them out."""
+    run = tmp_path / "shared"
+    assert main(["run", str(ROOT / "configs" / "dam_break.toml"), "--out", str(run), "--quiet",
+                 "--set", "run.duration=0.02", "--set", "sph.dp=0.04"]) == 0
+    assert main(["run", str(ROOT / "configs" / "farfield_stokes2.toml"), "--out", str(run), "--quiet",
+                 "--set", "run.duration=1.0"]) == 0
+    capsys.readouterr()
+    assert main(["report", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "ignored particles.h5part, sph_diagnostics.nc" in out and "another scene" in out
+    table = [ln for ln in out.splitlines() if ln.startswith("shared ")][0]
+    assert table.split()[4:8] == ["-"] * 4          # no SPH mass change or exclusions from the old run
+    assert not (tmp_path / "shared" / "mass.png").exists()
+    json.loads((run / "summary.json").read_text(), parse_constant=_refuse)   # strict JSON, no NaN
+
+
+def _refuse(name):
+    raise ValueError(f"summary.json holds {name}")
+
+
+def test_report_on_a_folder_without_outputs_exits_2(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert main(["report", str(tmp_path / "empty")]) == 2
+    assert "holds no run_info.json and no output files" in capsys.readouterr().err
