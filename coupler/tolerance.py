@@ -64,10 +64,18 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
         best = {k: min(abs(r.get("errors", {}).get(k, float("inf"))) for r in rows) for k in tol}
         return [f"no measured setting meets {tol}; the best measured: {best}"]
     ok.sort(key=lambda r: r["wall_per_sim_s"])
+    # one line per setting: the table can hold a setting measured twice (another run length or
+    # machine load); the cheaper measurement is listed, with how many there were
+    seen: dict = {}
+    for r in ok:
+        seen.setdefault(frozenset((k, str(v)) for k, v in r["settings"].items()), []).append(r)
     lines = []
-    for r in ok[:5]:
+    for same in list(seen.values())[:5]:
+        r = same[0]
         s = ", ".join(f"{k}={v}" for k, v in r["settings"].items())
         e = ", ".join(f"{k} {abs(v):.3g}" for k, v in r["errors"].items())
         where = f"{r['threads']} thread(s)" if r.get("threads") else "this machine, threads not recorded"
-        lines.append(f"{s}: {e}; {r['wall_per_sim_s']:.1f} s wall per simulated second ({where})")
+        more = (f"; measured {len(same)} times, up to {same[-1]['wall_per_sim_s']:.1f} s"
+                if len(same) > 1 else "")
+        lines.append(f"{s}: {e}; {r['wall_per_sim_s']:.1f} s wall per simulated second ({where}){more}")
     return lines

@@ -27,6 +27,17 @@ def test_suggest_lists_cheapest_setting_meeting_all_tolerances(tmp_path):
     assert "no measured setting" in suggest(None, ["amplitude=0.01"], p)[0]
 
 
+def test_a_setting_measured_twice_is_listed_once(tmp_path):
+    rows = [{"settings": {"dp": 0.02, "coefh": 1.5}, "errors": {"amplitude": 0.03}, "wall_per_sim_s": 41.8},
+            {"settings": {"coefh": 1.5, "dp": 0.02}, "errors": {"amplitude": 0.02}, "wall_per_sim_s": 22.4},
+            {"settings": {"dp": 0.04, "coefh": 1.5}, "errors": {"amplitude": 0.04}, "wall_per_sim_s": 10.0}]
+    p = tmp_path / "cal.json"
+    p.write_text(json.dumps({"rows": rows}))
+    lines = suggest(None, ["amplitude=0.05"], p)
+    assert len(lines) == 2 and lines[0].startswith("dp=0.04")
+    assert "22.4 s wall" in lines[1] and "measured 2 times, up to 41.8 s" in lines[1]
+
+
 def test_a_scene_without_sph_is_not_offered_sph_settings():
     from pathlib import Path
 
