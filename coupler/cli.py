@@ -14,7 +14,8 @@ from pathlib import Path
 
 from coupler.schema import SceneError
 
-from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_STOPPED, interrupted, stopped
+from coupler.exit_codes import (EXIT_BAD_INPUT, EXIT_STOPPED, handle_sigterm, interrupt_code, interrupted,
+                                 stopped)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -68,6 +69,8 @@ def _fail(message: str, code: int) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if argv is None:    # the console script: SIGTERM stops a run as Ctrl-C does
+        handle_sigterm()
     try:
         if args.command == "check":
             return cmd_check(args)
@@ -249,8 +252,9 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
         sim.run()
     except (KeyboardInterrupt, Exception) as exc:
         if interrupted(exc):
-            return _fail(f"interrupted at t = {sim.model.time:.4f} s; outputs so far are in {out}",
-                         EXIT_INTERRUPTED)
+            code = interrupt_code(exc)
+            what = "terminated (SIGTERM)" if code != 130 else "interrupted"
+            return _fail(f"{what} at t = {sim.model.time:.4f} s; outputs so far are in {out}", code)
         if stopped(exc):
             return _fail(f"run stopped: {exc}; outputs so far are in {out}", EXIT_STOPPED)
         raise

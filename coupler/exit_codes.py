@@ -1,7 +1,8 @@
 """Exit codes of the ``wavecouple`` command, and how an interrupted run is recognised.
 
 - 0: done; 2: bad input (nothing run); 3: the run stopped (instability, a guard, the
-  coupling); 130: interrupted (Ctrl-C, 128 + SIGINT, as a shell reports it).
+  coupling); 130: interrupted (Ctrl-C, 128 + SIGINT, as a shell reports it); 143: terminated
+  (SIGTERM, 128 + 15: what a batch scheduler sends at the time limit, and ``kill``).
 In every case but 2 the outputs written so far stay readable.
 """
 from __future__ import annotations
@@ -9,6 +10,34 @@ from __future__ import annotations
 EXIT_BAD_INPUT = 2
 EXIT_STOPPED = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the run is (as Ctrl-C raises KeyboardInterrupt), so that the run
+    stops the same way: outputs closed and readable, a message, exit 143."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated(f"signal {signum}")
+
+
+def handle_sigterm() -> None:
+    """Turn SIGTERM into :class:`Terminated` in this process (the CLI calls it; main thread only)."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def interrupt_code(exc: BaseException | None) -> int:
+    """EXIT_TERMINATED when :func:`interrupted` found a SIGTERM, else EXIT_INTERRUPTED."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, Terminated):
+            return EXIT_TERMINATED
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return EXIT_INTERRUPTED
 
 
 def interrupted(exc: BaseException | None) -> bool:

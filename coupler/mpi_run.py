@@ -17,7 +17,7 @@ import traceback
 from pathlib import Path
 
 from coupler.coupled import exchange_interval, interface_grid_for
-from coupler.exit_codes import EXIT_INTERRUPTED, EXIT_STOPPED, interrupted, stopped
+from coupler.exit_codes import EXIT_STOPPED, interrupt_code, interrupted, stopped
 from coupler.interface import InterfaceFrame
 from coupler.sources import InProcessSource, ReceivedSource
 from coupler.transport import (CouplingError, FrameReceiver, FrameSender, check_handshake,
@@ -166,8 +166,10 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
         return EXIT_STOPPED
     except (KeyboardInterrupt, Exception) as exc:
         if interrupted(exc):
-            print(f"{prefix} ({role}): interrupted; outputs so far are in {out}", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            code = interrupt_code(exc)
+            what = "terminated (SIGTERM)" if code != 130 else "interrupted"
+            print(f"{prefix} ({role}): {what}; outputs so far are in {out}", file=sys.stderr)
+            return code
         print(f"{prefix} ({role}): failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         if not stopped(exc):
             traceback.print_exc()

@@ -7,22 +7,23 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 import xarray as xr
 
-from coupler.exit_codes import EXIT_INTERRUPTED, interrupted
+from coupler.exit_codes import EXIT_INTERRUPTED, EXIT_TERMINATED, interrupted
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _interrupt(cmd: list[str], ready: Path, after_s: float) -> tuple[int, str]:
-    """Start ``cmd``, send SIGINT ``after_s`` seconds after ``ready`` appears; (exit code, stderr)."""
+def _interrupt(cmd: list[str], ready: Path, after_s: float, sig=signal.SIGINT) -> tuple[int, str]:
+    """Start ``cmd``, send ``sig`` ``after_s`` seconds after ``ready`` appears; (exit code, stderr)."""
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 180
         while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.2)
         time.sleep(after_s)                  # some steps and output frames into the run
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
@@ -46,14 +47,18 @@ def test_interrupted_sees_ctrl_c_through_a_compiled_kernel():
     assert not interrupted(a)
 
 
-def test_sigint_mid_run_exits_130_with_readable_outputs(tmp_path):
+@pytest.mark.parametrize("sig, code, said", [(signal.SIGINT, EXIT_INTERRUPTED, "interrupted at t ="),
+                                             (signal.SIGTERM, EXIT_TERMINATED, "terminated (SIGTERM) at t =")])
+def test_a_signal_mid_run_stops_it_with_readable_outputs(tmp_path, sig, code, said):
+    """Ctrl-C, and SIGTERM (a batch scheduler's time limit; it killed the process outright
+    before 2026-12-16, exit -15 and no message)."""
     out = tmp_path / "run"
     cmd = [str(Path(sys.executable).parent / "wavecouple"), "run", str(ROOT / "configs" / "farfield_stokes2.toml"),
            "--out", str(out), "--quiet", "--set", "run.duration=2000"]
-    rc, err = _interrupt(cmd, out / "gauges.nc", 2.0)
-    assert rc == EXIT_INTERRUPTED, err
-    assert "interrupted at t =" in err and "Traceback" not in err
-    t_stop = float(err.split("interrupted at t =")[1].split()[0])
+    rc, err = _interrupt(cmd, out / "gauges.nc", 2.0, sig)
+    assert rc == code, err
+    assert said in err and "Traceback" not in err
+    t_stop = float(err.split(said)[1].split()[0])
     for name in ("farfield.nc", "gauges.nc", "diagnostics.nc"):
         with xr.open_dataset(out / name, engine="h5netcdf") as ds:
             assert ds.sizes["time"] > 1
