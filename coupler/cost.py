@@ -21,16 +21,29 @@ import math
 # of farfield_streamfunction fell from a median 3.39 to 3.08 s on a busy machine), and a rerun of
 # benchmarks/check_estimates.py on a quieter machine measured 2.44 / 2.17 / 10.3 / 3.75 s: hence
 # 1.5 s of start-up and 1.1 ms a step for the Fourier path.
+# Refitted the same day, once check counted the steps the run takes (a Courant step shortened
+# to land on the output frames: dingemans_bar 2600 steps, not 1639; farfield_stokes2 800, not
+# 640): the fit above had absorbed the missing steps into the per-point rate. Whole processes,
+# median of 5 (benchmarks/check_estimates.py): farfield_stokes2 2.52 s (800 x 873), dingemans_bar
+# 10.8 s (2600 x 3474), farfield_streamfunction 3.5 s on a busy machine (2.4 s quiet; 641 x
+# 1161, 6.4 GMRES iterations a solve against 2.7-3.8 in the other two); its time stepping alone,
+# from run_info.json: 3.8 / 1.8 / 2.4-3.2 ms a step.
 FARFIELD_START_S = 1.5
-FARFIELD_STEP_OVERHEAD_S = {"fd": 0.35e-3, "spectral": 1.1e-3}
-FARFIELD_POINT_STEPS_PER_S = {"fd": 6.3e5, "spectral": 9.0e5}
+FARFIELD_STEP_OVERHEAD_S = {"fd": 0.5e-3, "spectral": 1.1e-3}
+FARFIELD_POINT_STEPS_PER_S = {"fd": 1.0e6, "spectral": 9.0e5}
 # particle-interactions per second of the SPH solver at coefh 1, float64, 2 threads (a
 # Verlet step is one interaction, a symplectic step two; neighbour_factor scales to other
 # coefh). Until 2026-12-14: 1.1e7 (11.75e6 on the dam break, Verlet, DBC; 10.5e6 on
 # coupled_stokes2). Session 10 (adaptive skin, branch-free ghost densities): stokes2_intermediate
 # at dp 0.04, zero_mass_flux frame, 100 s, symplectic float64, 2 threads alone, took 1606 s where
 # 1.1e7 gave 1956 s: 1.1e7 x 1956 / 1606 = 1.34e7.
-SPH_PARTICLE_INTERACTIONS_PER_S = 1.34e7
+# 2026-12-16, benchmarks/check_estimates.py --sph (2 threads, the SPH loop's own wall time): with
+# 1.34e7 the estimate was 0.75 / 0.86 / 0.95 of the measured 18.3 / 27.6 / 25.1 s (median of 3) on
+# the dam break (0.3 s), stokes2_intermediate at dp 0.04 and coupled_stokes2 (1.5 s each), and 265 s
+# against 286-399 s (median 327 s) of SPH in seven runs of the main job; 1.34e7 x 0.85 = 1.15e7.
+# A second set of three half an hour later ran 20-40 % slower (20.3 / 36.3 / 35.5 s); over all six
+# runs 1.15e7 gives 0.86 / 0.93 / 0.96 of the medians.
+SPH_PARTICLE_INTERACTIONS_PER_S = 1.15e7
 # float32 pair arithmetic (sph.float32): 69.6 / 52.6 s = 1.32x on the dam break, 1.10x on
 # coupled_stokes2 (where mDBC, the inlet and the far field take a larger share), 1.28x on
 # stokes2_intermediate at dp 0.02 (32.2 / 25.1 s, 0.3 s, 2 threads, 2026-12-15)
