@@ -84,12 +84,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _load(args):
-    from coupler.scene import load_scene
+    from coupler.scene import load_scene, sections_added_by
 
     from coupler.coupled import check_kinematics_file
 
     scene = load_scene(args.scene, args.overrides)
     check_kinematics_file(scene)
+    for section in sections_added_by(args.scene, args.overrides):
+        print(f"wavecouple: note: --set adds a [{section}] section that {args.scene} does not have; its other "
+              "keys take their defaults", file=sys.stderr)
     return scene
 
 

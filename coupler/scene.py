@@ -242,6 +242,19 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
     return data
 
 
+def sections_added_by(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> list[str]:
+    """Sections that ``--set`` overrides create because the scene file lacks them (so
+    ``--set sph.dp=0.04`` on a far-field scene builds an SPH subdomain of default settings).
+    Call after :func:`load_scene` has accepted the file and overrides."""
+    raw = tomllib.loads(Path(path).read_text())
+    added = []
+    for item in overrides or ():
+        section = item.split("=", 1)[0].strip().split(".")[0]
+        if section not in raw and section not in added:
+            added.append(section)
+    return added
+
+
 def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scene:
     """Read, override and validate a scene file."""
     path = Path(path)

@@ -323,3 +323,13 @@ def test_unusable_out_or_scene_path_exits_2_before_any_work(tmp_path):
         assert r.returncode == 2, (args, r.stderr)
         assert key in r.stderr and fragment in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "a_file").is_dir() and list(tmp_path.iterdir()) == [a_file]
+
+
+def test_a_set_that_adds_a_section_says_so(capsys):
+    """--set sph.dp=0.04 on a far-field scene builds an SPH tank of defaults: say it, once."""
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "farfield_stokes2.toml")
+    assert main(["check", scene, "--set", "sph.dp=0.04", "--set", "sph.coefh=1.5"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("--set adds a [sph] section") == 1
+    assert main(["check", scene, "--set", "farfield.order=4"]) == 0
+    assert "adds a" not in capsys.readouterr().err
