@@ -1,8 +1,9 @@
 """Command line: ``wavecouple run | check | report``.
 
 The only module that reads argv, prints to the terminal and touches
-``MPI.COMM_WORLD``. Exit codes: 0 success, 2 bad input (scene, file, flag),
-3 a run that stopped (instability, particle guard, failed rank).
+``MPI.COMM_WORLD``. Exit codes (``coupler.exit_codes``): 0 success, 2 bad input (scene,
+file, flag), 3 a run that stopped (instability, particle guard, failed rank), 130 Ctrl-C,
+143 SIGTERM.
 """
 from __future__ import annotations
 
