@@ -15,8 +15,7 @@ from pathlib import Path
 
 from coupler.schema import SceneError
 
-from coupler.exit_codes import (EXIT_BAD_INPUT, EXIT_STOPPED, handle_sigterm, interrupt_code, interrupted,
-                                 stopped)
+from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_STOPPED, handle_sigterm, interruption, stopped
 
 
 class _Parser(argparse.ArgumentParser):
@@ -255,9 +254,9 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
     try:
         sim.run()
     except (KeyboardInterrupt, Exception) as exc:
-        if interrupted(exc):
-            code = interrupt_code(exc)
-            what = "terminated (SIGTERM)" if code != 130 else "interrupted"
+        stop = interruption(exc)
+        if stop is not None:
+            code, what = stop
             return _fail(f"{what} at t = {sim.model.time:.4f} s; outputs so far are in {out}", code)
         if stopped(exc):
             return _fail(f"run stopped: {exc}; outputs so far are in {out}", EXIT_STOPPED)

@@ -94,7 +94,7 @@ def farfield_cost(scene) -> dict:
     """Grid, step and cost of the scene's far field, laid out as ``PotentialFlowModel.from_scene``
     and ``SigmaGrid.build`` lay it out, with the step the run takes (``farfield_step``)."""
     from coupler.schedules import farfield_step
-    from potential_flow.waves import scene_wave
+    from potential_flow.waves import linear_phase_speed, scene_wave
 
     lay = scene.farfield_layout()
     ff = scene.farfield
@@ -105,8 +105,7 @@ def farfield_cost(scene) -> dict:
     if not periodic:
         nx += 1
     dx = length / (nx if periodic else nx - 1)
-    k, g = target.k, scene.wave.gravity
-    c = math.sqrt(g * math.tanh(k * scene.wave.depth) / k)     # the model's linear phase speed
+    c = linear_phase_speed(scene.wave.gravity, target.k, scene.wave.depth)   # as the model's
     dt = farfield_step(scene, ff.courant * dx / c)
     steps = math.ceil(scene.run.duration / dt - 1e-9)
     points = nx * ff.nz
@@ -176,17 +175,19 @@ def linear_arrival_time(scene) -> float | None:
     if scene.farfield is None or scene.farfield.boundary == "periodic" or scene.wave is None:
         return None
     lay = scene.farfield_layout()
-    L, T = lay["wavelength"], scene.wave.period_estimate
+    T = scene.wave.period_estimate
     if lay["inlet_x"] is None:
         return None
     return 0.5 * scene.farfield.ramp_periods * T + max(lay["inlet_x"] - lay["generation"], 0.0) \
-        / linear_group_velocity(L, T, scene.wave.depth)
+        / scene_group_velocity(scene)
 
 
-def linear_group_velocity(L: float, T: float, depth: float) -> float:
-    """c_g = c (1 + 2kh / sinh 2kh) / 2, c = L / T."""
-    kh = 2 * math.pi * depth / L
-    return L / T * 0.5 * (1 + 2 * kh / math.sinh(2 * kh))
+def scene_group_velocity(scene) -> float:
+    """Linear group velocity of the scene's wave at the layout's wavelength and the linear period."""
+    from potential_flow.waves import linear_group_velocity
+
+    L, T = scene.farfield_layout()["wavelength"], scene.wave.period_estimate
+    return linear_group_velocity(L / T, 2 * math.pi * scene.wave.depth / L)
 
 
 def sph_cost(scene) -> dict:

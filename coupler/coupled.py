@@ -119,7 +119,7 @@ def inlet_reach_advice(scene) -> list[str]:
     """A warning for an SPH inlet that waits for the far field's wave when that wave cannot
     reach it within ``run.duration`` (by linear theory, :func:`coupler.cost.linear_arrival_time`):
     the run then steps the far field alone and the SPH never starts."""
-    from coupler.cost import linear_arrival_time, linear_group_velocity
+    from coupler.cost import linear_arrival_time, scene_group_velocity
 
     if not waits_for_arrival(scene) or fixed_sph_start(scene) is not None:
         return []
@@ -129,8 +129,7 @@ def inlet_reach_advice(scene) -> list[str]:
         return []
     lay = scene.farfield_layout()
     T = scene.wave.period_estimate
-    reach = lay["generation"] + linear_group_velocity(lay["wavelength"], T, scene.wave.depth) \
-        * (duration - 0.5 * scene.farfield.ramp_periods * T)
+    reach = lay["generation"] + scene_group_velocity(scene) * (duration - 0.5 * scene.farfield.ramp_periods * T)
     where = f"an inlet at most about {reach:.3g} m along the far field, " if reach > lay["generation"] else ""
     return [f"coupling.inlet_x = {lay['inlet_x']:.4g} m: the far field's wave reaches the SPH inlet at about "
             f"t = {t:.1f} s by linear theory, after run.duration = {duration:g} s, so the SPH will not run; "

@@ -23,7 +23,6 @@ kinematics), which is the paper's "drift in the buffer zone" in a long run.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import h5py
@@ -33,9 +32,10 @@ from sph.particles import BUFFER
 
 
 def group_velocity(wave) -> float:
-    """Linear group velocity c_g = c (1 + 2kh / sinh 2kh) / 2 of the wave's period and depth."""
-    kh = wave.k * wave.depth
-    return 0.5 * wave.c * (1.0 + (2.0 * kh / math.sinh(2.0 * kh) if kh < 350 else 0.0))
+    """Linear group velocity of the wave's phase speed and depth (``linear_group_velocity``)."""
+    from potential_flow.waves import linear_group_velocity
+
+    return linear_group_velocity(wave.c, wave.k * wave.depth)
 
 
 def _snapshots(path):

@@ -29,27 +29,30 @@ def handle_sigterm() -> None:
     signal.signal(signal.SIGTERM, _raise_terminated)
 
 
-def interrupt_code(exc: BaseException | None) -> int:
-    """EXIT_TERMINATED when :func:`interrupted` found a SIGTERM, else EXIT_INTERRUPTED."""
+def _in_chain(exc: BaseException | None, cls: type) -> bool:
+    """Whether ``exc`` or an exception it was raised from (cause or context) is a ``cls``."""
     seen = set()
     while exc is not None and id(exc) not in seen:
-        if isinstance(exc, Terminated):
-            return EXIT_TERMINATED
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return EXIT_INTERRUPTED
-
-
-def interrupted(exc: BaseException | None) -> bool:
-    """True for Ctrl-C, also when it arrived inside a compiled kernel: numba then raises
-    ``SystemError`` (a result with an exception set) caused by the ``KeyboardInterrupt``."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
+        if isinstance(exc, cls):
             return True
         seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__
     return False
+
+
+def interrupted(exc: BaseException | None) -> bool:
+    """True for Ctrl-C (and SIGTERM), also when it arrived inside a compiled kernel: numba then
+    raises ``SystemError`` (a result with an exception set) caused by the ``KeyboardInterrupt``."""
+    return _in_chain(exc, KeyboardInterrupt)
+
+
+def interruption(exc: BaseException | None) -> tuple[int, str] | None:
+    """(exit code, what happened) of an interrupted run, or None when ``exc`` is no interrupt."""
+    if not interrupted(exc):
+        return None
+    if _in_chain(exc, Terminated):
+        return EXIT_TERMINATED, "terminated (SIGTERM)"
+    return EXIT_INTERRUPTED, "interrupted"
 
 
 # Run-time stops that are the physics or the coupling refusing to go on (a blow-up, a guard,

@@ -17,7 +17,7 @@ import traceback
 from pathlib import Path
 
 from coupler.coupled import exchange_interval, interface_grid_for
-from coupler.exit_codes import EXIT_STOPPED, interrupt_code, interrupted, stopped
+from coupler.exit_codes import EXIT_STOPPED, interruption, stopped
 from coupler.interface import InterfaceFrame
 from coupler.sources import InProcessSource, ReceivedSource
 from coupler.transport import (CouplingError, FrameReceiver, FrameSender, check_handshake,
@@ -165,9 +165,9 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
         print(f"{prefix} ({role}): coupled job stopped: {exc}", file=sys.stderr)
         return EXIT_STOPPED
     except (KeyboardInterrupt, Exception) as exc:
-        if interrupted(exc):
-            code = interrupt_code(exc)
-            what = "terminated (SIGTERM)" if code != 130 else "interrupted"
+        stop = interruption(exc)
+        if stop is not None:
+            code, what = stop
             print(f"{prefix} ({role}): {what}; outputs so far are in {out}", file=sys.stderr)
             return code
         print(f"{prefix} ({role}): failed: {type(exc).__name__}: {exc}", file=sys.stderr)

@@ -17,7 +17,7 @@ from typing import Any
 
 from coupler.schema import Section, SceneError, option
 from potential_flow.config import FarfieldSection
-from potential_flow.waves import (THEORIES, URSELL_STOKES_MAX, airy_wavelength, breaking_height,
+from potential_flow.waves import (THEORIES, URSELL_STOKES_MAX, airy_wavelength, breaking_height, linear_phase_speed,
                                   limiting_height, ursell_number)
 from sph.config import SPHSection
 
@@ -58,7 +58,7 @@ class WaveSection(Section):
         if self.period is not None:
             return self.period
         k = 2.0 * math.pi / self.wavelength
-        return self.wavelength / math.sqrt(self.gravity * math.tanh(k * self.depth) / k)
+        return self.wavelength / linear_phase_speed(self.gravity, k, self.depth)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,6 @@ J. Comput. Phys. 228, 2100-2118) in 2D.
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -28,12 +27,7 @@ from .long_wave import LongWaveAbsorber, edge_flux, travel_memory, zone_edges
 from .relaxation import RelaxationZones
 from .stencils import lagrange_weights
 from .timestepping import RK4, rk_step
-from .waves import TargetWave, scene_wave
-
-
-def linear_phase_speed(g: float, k: float, h: float) -> float:
-    """c = sqrt(g tanh(kh) / k) (Airy)."""
-    return math.sqrt(g * math.tanh(k * h) / k)
+from .waves import TargetWave, linear_phase_speed, scene_wave  # noqa: F401 (re-export)
 
 
 class _StencilDerivative:

@@ -59,6 +59,17 @@ def limiting_height(depth: float, length: float) -> float:
     return depth * num / den
 
 
+def linear_phase_speed(g: float, k: float, h: float) -> float:
+    """c = sqrt(g tanh(kh) / k) (Airy)."""
+    return math.sqrt(g * math.tanh(k * h) / k)
+
+
+def linear_group_velocity(c: float, kh: float) -> float:
+    """c_g = c (1 + 2kh / sinh 2kh) / 2 (Airy); c / 2 in deep water (kh >= 350, where sinh
+    overflows)."""
+    return 0.5 * c * (1.0 + (2.0 * kh / math.sinh(2.0 * kh) if kh < 350 else 0.0))
+
+
 def airy_wavelength(depth: float, period: float, g: float = G_DEFAULT) -> float:
     """Linear dispersion omega^2 = g k tanh(k h) solved for L by Newton iteration."""
     omega = 2 * math.pi / period
