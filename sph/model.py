@@ -287,7 +287,7 @@ class SPHModel:
                 extra[k] = v if k in ("total_mass", "buffer_mass") else extra.get(k, 0) + v
         for k, v in extra.items():
             d.setdefault(k, v)
-        # a closed tank: no buffer to convert; its total is the fluid's (and any buffer's)
-        d.setdefault("total_mass", float(ps.mass[fl | (ps.ptype == BUFFER)].sum()))
-        d.setdefault("converted_mass", 0.0)
+        if "total_mass" not in d:    # a closed tank: its total is the fluid's (and any buffer's)
+            d["total_mass"] = float(ps.mass[fl | (ps.ptype == BUFFER)].sum())
+        d.setdefault("converted_mass", 0.0)   # and no buffer to convert
         return d
