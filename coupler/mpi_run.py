@@ -115,6 +115,7 @@ def run_sph_rank(scene, out: Path, progress: bool, comm, peer: int, role_comm,
         if restart_key is not None:
             restore(out, "sph", restart_key, sim, files, scene)
         sim.run()
+        receiver.finish()
     except BaseException as exc:
         if isinstance(exc, SceneError):
             receiver.send_error(str(exc), code=EXIT_BAD_INPUT)

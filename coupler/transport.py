@@ -12,6 +12,12 @@ Waiting never spins: every wait is ``Test``/``Iprobe`` with a short sleep (a
 blocking ``Recv`` in MPICH busy-polls a whole core, which on a 2-core machine slows
 the SPH kernels about 3x). Control messages share the same polling: ``ERROR``
 (a rank failed; payload names rank, role and error) and ``DONE``.
+
+Closing: the far field sends ``DONE`` after its last frame and then waits for the SPH
+rank's own ``DONE`` (sent when its run has ended well) or its ``ERROR``. Without that
+wait a short job whose frames all fit in MPI's eager buffers let the far field exit 0
+while the SPH rank had failed, and the SPH rank's error message, never received, held
+its MPI_Finalize until the launcher killed it.
 """
 from __future__ import annotations
 
@@ -183,15 +189,26 @@ class FrameSender(Peer):
         self.sent += 1
         self.bytes_sent += buf.nbytes
 
-    def finish(self, timeout: float = 60.0) -> None:
-        """Send DONE and wait (politely) for all sends to complete."""
+    def finish(self, timeout: float | None = None) -> None:
+        """Send DONE, then wait (politely) for all sends to complete and for the SPH rank's
+        DONE: it may still run for up to ``window`` frames, and it may fail in that time
+        (its ERROR then raises a CouplingError here)."""
         MPI = self.MPI
         done = np.zeros(1, np.int64)
         req = self.comm.Isend([done, MPI.INT64_T], dest=self.peer, tag=TAG_DONE)
         self.pending.append((req, done))
-        _sleep_poll(lambda: (self._poll_acks(), not self.pending)[1], self.stats, self.check_error,
-                    timeout, "the SPH rank to receive the last frames")
-        self.close()
+
+        def closed() -> bool:
+            self._poll_acks()
+            if not self.peer_done and self.comm.Iprobe(source=self.peer, tag=TAG_DONE):
+                self.comm.Recv([np.zeros(1, np.int64), MPI.INT64_T], source=self.peer, tag=TAG_DONE)
+                self.peer_done = True
+            return self.peer_done and not self.pending
+
+        try:
+            _sleep_poll(closed, self.stats, self.check_error, timeout, "the SPH rank to finish")
+        finally:
+            self.close()
 
     def close(self) -> None:
         """Cancel the posted acknowledgement receive (a run that stops early leaves one posted,
@@ -250,6 +267,12 @@ class FrameReceiver(Peer):
         MPI = self.MPI
         buf = np.array([index], np.int64)
         self.comm.Isend([buf, MPI.INT64_T], dest=self.peer, tag=TAG_ACK).Wait()
+
+    def finish(self) -> None:
+        """Tell the far-field rank that this rank's run has ended well (it waits for this)."""
+        MPI = self.MPI
+        req = self.comm.Isend([np.zeros(1, np.int64), MPI.INT64_T], dest=self.peer, tag=TAG_DONE)
+        _sleep_poll(req.Test, self.stats, self.check_error, 60.0, "the far-field rank to take the DONE")
 
     def close(self) -> None:
         if self._req is not None:

@@ -291,6 +291,26 @@ def test_mpi_job_refuses_a_track_id_beyond_its_particles_and_exits_2(tmp_path):
 
 
 @pytest.mark.mpi
+@pytest.mark.parametrize("failure, code", [("refuse", 2), ("crash", 3)])
+def test_an_sph_rank_failing_as_it_builds_stops_the_far_field_with_its_code(tmp_path, failure, code):
+    """The SPH rank fails before its first step (injected: tests/coupler/mpi_scripts/
+    sph_build_error.py). This job's 7 frames all fit in MPI's eager buffers and its window,
+    so the far field's sends complete whatever the SPH rank does; it must still wait for
+    the SPH rank's DONE or ERROR (it used to exit 0, and the SPH rank hung in
+    MPI_Finalize on its undelivered error until the launcher killed it)."""
+    script = ROOT / "tests" / "coupler" / "mpi_scripts" / "sph_build_error.py"
+    cmd = [str(BIN / "mpiexec"), "-n", "2", sys.executable, str(script), failure, str(SCENE), "--out",
+           str(tmp_path / "o"), "--set", "coupling.transport=mpi"] + QUICK
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert r.returncode == code, r.stdout[-2000:] + r.stderr[-3000:]
+    assert "wavecouple[rank 0] (farfield): coupled job stopped: rank 1 (sph) failed:" in r.stderr
+    assert "injected by the test" in r.stderr and "BAD TERMINATION" not in r.stdout + r.stderr
+    assert time.perf_counter() - t0 < 60
+    assert not (tmp_path / "o" / "mpi_farfield.json").exists()   # written only by a rank that ended well
+
+
+@pytest.mark.mpi
 def test_ranks_started_on_different_scenes_stop_with_the_same_message(tmp_path):
     common = ["run", str(SCENE), "--out", str(tmp_path / "h"), "--set", "coupling.transport=mpi"] + QUICK
     cmd = [str(BIN / "mpiexec"), "-n", "1", str(BIN / "wavecouple")] + common + \

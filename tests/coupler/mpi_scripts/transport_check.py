@@ -48,6 +48,7 @@ else:
             buf = r.wait()
             assert buf[0] == n and buf.size == LEN, (buf[0], n)
             r.ack(int(buf[0]))
+        r.finish()   # the far field waits for this before it exits
         print(f"rank1 received {r.received} frames in order; wait cpu/wall "
               f"{r.stats.cpu:.3f}/{r.stats.wall:.3f} s")
     except CouplingError as exc:
