@@ -153,7 +153,7 @@ def check_kinematics_file(scene) -> None:
     try:
         src = FileSource(c.file)
     except (OSError, ValueError, KeyError) as exc:
-        raise SceneError("coupling.file", c.file, f"a readable kinematics.nc with eta, u, w on (time, x, z) "
+        raise SceneError("coupling.file", c.file, f"a readable kinematics.nc with eta(time, x), u and w on (time, z, x) "
                                                    f"({type(exc).__name__}: {exc})") from None
     with src:
         x, z, t_end = src.grid.x, src.grid.z, src.t_end

@@ -3,7 +3,7 @@
 Outputs (all CF-annotated, resolved scene in the global attributes):
 ``farfield.nc`` eta(time, x), phi_s(time, x), h(x); ``gauges.nc`` eta(time, gauge)
 with x(gauge) and eta_target(time, gauge) on flat beds; ``kinematics.nc``
-eta(time, x), u(time, x, z), w(time, x, z), u_surf(time, x), w_surf(time, x) on
+eta(time, x), u(time, z, x), w(time, z, x) (CF's T, Z, Y, X order), u_surf(time, x), w_surf(time, x) on
 the chosen columns and levels (NaN above the surface; the layout that
 ``coupler.sources.FileSource`` reads); ``diagnostics.nc`` volume, energy,
 iterations, residual, dt.
@@ -114,12 +114,12 @@ def farfield_outputs(driver: FarfieldDriver, scene, out: Path, interval: float):
     if kx.size:
         kint = interval if scene.kinematics is None or scene.kinematics.interval is None else scene.kinematics.interval
         kf = TimeSeriesFile(out / "kinematics.nc", coords={"x": kx, "z": kz},
-                            series={"eta": ("x",), "u": ("x", "z"), "w": ("x", "z"),
+                            series={"eta": ("x",), "u": ("z", "x"), "w": ("z", "x"),
                                     "u_surf": ("x",), "w_surf": ("x",)}, attrs=attrs)
 
         def write_kin(mm, t):
             frame = sample_frame(m, kx, kz)
-            kf.append(t, **frame)
+            kf.append(t, **{**frame, "u": frame["u"].T, "w": frame["w"].T})
 
         writers.append((TimeInterval(kint), write_kin))
 

@@ -23,6 +23,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from coupler.interface import InterfaceFrame, InterfaceGrid, extrapolate_profile
+from coupler.output.conventions import cf
 from coupler.schedules import step_toward
 
 
@@ -114,7 +115,8 @@ class FileSource(KinematicsSource):
       ``z(z)`` [m above still water], strictly increasing, ``z[0] = -depth`` (bed),
       top level above the highest crest;
     * ``eta(time, x)`` [m above still water];
-    * ``u(time, x, z)``, ``w(time, x, z)`` [m s-1], float64, NaN (or any value: they
+    * ``u(time, z, x)``, ``w(time, z, x)`` [m s-1] (written in CF's T, Z, Y, X order;
+      files of version 0.1.0 before session 19 have (time, x, z)), float64, NaN (or any value: they
       are re-masked to NaN on reading) at the nodes above the surface, z > eta;
     * optional ``u_surf(time, x)``, ``w_surf(time, x)`` [m s-1]: the velocity at the
       free surface (x, eta). Without them the surface values are estimated by linear
@@ -195,19 +197,15 @@ def write_kinematics(path, frames, attrs: dict | None = None) -> None:
     frames = list(frames)
     f0 = frames[0]
     data = {"eta": (("time", "x"), np.stack([f.eta for f in frames])),
-            "u": (("time", "x", "z"), np.stack([f.u for f in frames])),
-            "w": (("time", "x", "z"), np.stack([f.w for f in frames]))}
+            "u": (("time", "z", "x"), np.stack([f.u.T for f in frames])),
+            "w": (("time", "z", "x"), np.stack([f.w.T for f in frames]))}
     if all(f.u_surf is not None for f in frames):
         data["u_surf"] = (("time", "x"), np.stack([f.u_surf for f in frames]))
         data["w_surf"] = (("time", "x"), np.stack([f.w_surf for f in frames]))
     ds = xr.Dataset(data, coords={"time": [f.time for f in frames], "x": f0.x, "z": f0.z},
                     attrs=attrs or {})
-    units = {"time": "s", "x": "m", "z": "m", "eta": "m", "u": "m s-1", "w": "m s-1",
-             "u_surf": "m s-1", "w_surf": "m s-1"}
-    for k, v in units.items():
-        if k in ds.variables:
-            ds[k].attrs["units"] = v
-    ds["z"].attrs["long_name"] = "height above still water level"
+    for k in ds.variables:
+        ds[k].attrs.update(cf(k))
     ds.to_netcdf(path, engine="h5netcdf")
 
 

@@ -52,6 +52,17 @@ def test_inprocess_run_writes_every_output(inprocess_run):
     assert info["threads"] == numba.get_num_threads() and info["steps"] > 0
 
 
+def test_every_variable_and_coordinate_has_units_and_a_long_name(inprocess_run):
+    """CF 3.1 and 3.2 (a CF checker warned on the gauge and probe index coordinates)."""
+    files = sorted(inprocess_run.glob("*.nc"))
+    assert len(files) >= 4
+    for f in files:
+        with xr.open_dataset(f, engine="h5netcdf", decode_times=False) as ds:
+            for name in list(ds.variables):
+                attrs = ds[name].attrs
+                assert "units" in attrs and "long_name" in attrs, (f.name, name, attrs)
+
+
 def test_sph_waits_for_the_far_field_wave(tmp_path):
     """With the default coupling.arrival_threshold (1 % of H/2) the SPH subdomain starts at the
     last interface frame before |eta| there first reaches 0.4 mm; the far field runs from 0."""

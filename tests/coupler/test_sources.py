@@ -93,7 +93,8 @@ def test_file_source_without_surface_values_and_writer(tmp_path):
         assert np.all(np.isfinite(f.filled("surface").u))
     write_kinematics(tmp_path / "b.nc", frames, attrs={"source": "test"})
     ds = xr.open_dataset(tmp_path / "b.nc", engine="h5netcdf")
-    assert ds["u"].dims == ("time", "x", "z") and ds["u"].attrs["units"] == "m s-1" and ds.attrs["source"] == "test"
+    assert ds["u"].dims == ("time", "z", "x") and ds["u"].attrs["units"] == "m s-1" and ds.attrs["source"] == "test"
+    assert all("units" in ds[k].attrs and "long_name" in ds[k].attrs for k in ds.variables)
     ds.close()
     with FileSource(tmp_path / "b.nc") as fs:
         np.testing.assert_array_equal(fs.frame(0.2).w_surf, frames[2].w_surf)
