@@ -75,8 +75,25 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
+def _parse(argv):
+    """argparse, with one more message: ``--set sph.dp 0.02`` (a space for the '=') left
+    '0.02' over, and argparse alone names neither --set nor the KEY=VALUE form."""
+    parser = _parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        loose = [o for o in getattr(args, "overrides", []) if "=" not in o]
+        if loose:
+            raise SceneError("--set", loose[0], f"KEY=VALUE in one word, without spaces (--set "
+                                                f"{loose[0]}={extra[0]}): '{' '.join(extra)}' was left over")
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    try:
+        args = _parse(argv)
+    except SceneError as exc:
+        return _fail(str(exc), EXIT_BAD_INPUT)
     if argv is None:    # the console script: SIGTERM stops a run as Ctrl-C does
         handle_sigterm()
     try:

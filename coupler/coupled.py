@@ -153,8 +153,8 @@ def check_kinematics_file(scene) -> None:
     try:
         src = FileSource(c.file)
     except (OSError, ValueError, KeyError) as exc:
-        raise SceneError("coupling.file", c.file, f"a readable kinematics.nc with eta(time, x), u and w on (time, z, x) "
-                                                   f"({type(exc).__name__}: {exc})") from None
+        raise SceneError("coupling.file", c.file, "a readable kinematics.nc with eta(time, x), u and w on "
+                                                   f"(time, z, x) ({type(exc).__name__}: {exc})") from None
     with src:
         x, z, t_end = src.grid.x, src.grid.z, src.t_end
         x1 = x_offset(scene)

@@ -7,15 +7,17 @@ key, the value and what is allowed, before any work starts.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from coupler.schema import Section, SceneError, option
+from coupler.schema import ABSENT, Section, SceneError, did_you_mean, option
 from potential_flow.config import FarfieldSection
 from potential_flow.waves import (THEORIES, URSELL_STOKES_MAX, airy_wavelength, breaking_height, linear_phase_speed,
                                   limiting_height, ursell_number)
@@ -190,7 +192,8 @@ class Scene:
     def farfield_layout(self) -> dict:
         """Far-field domain sized from the scene: zones, SPH inlet position, length [m]."""
         if self.farfield is None or self.wave is None:
-            raise SceneError("farfield", None, "a [farfield] section with a [wave]")
+            raise SceneError("farfield" if self.farfield is None else "wave", ABSENT,
+                             "the far-field layout needs a [farfield] and a [wave] section")
         L = self.wavelength
         ff = self.farfield
         if ff.boundary == "periodic":
@@ -227,11 +230,18 @@ class Scene:
                     sized_by=sized_by)
 
 
+_LOOSE_NUMBER = re.compile(r"[+-]?(\d+\.|\.\d+)([eE][+-]?\d+)?")
+
+
 def _parse_value(text: str) -> Any:
+    """A ``--set`` value as TOML; ``.5`` and ``5.``, which TOML refuses, are read as the
+    numbers they mean; anything else TOML cannot read is a bare word (fenton)."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
-        return text  # a bare word such as fenton
+        if _LOOSE_NUMBER.fullmatch(text):
+            return float(text)
+        return text
 
 
 def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
@@ -244,7 +254,9 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
         key = key.strip()
         parts = key.split(".")
         if len(parts) != 2 or parts[0] not in SECTIONS:
-            raise SceneError(key, text, f"section.key with a section among {sorted(SECTIONS)}")
+            hint = did_you_mean(parts[0], SECTIONS) if len(parts) == 2 else ""
+            raise SceneError(key, text, f"section.key with a section among {sorted(SECTIONS)};"
+                                        f"{hint}".rstrip(";"))
         section, name = parts
         table = data.setdefault(section, {})
         if not isinstance(table, dict):
@@ -290,10 +302,12 @@ def scene_from_dict(data: dict, name: str = "scene") -> Scene:
         raise SceneError("scene", data, "a TOML document of tables")
     unknown = sorted(set(data) - set(SECTIONS))
     if unknown:
-        raise SceneError(unknown[0] or '""', data[unknown[0]], f"unknown section; allowed: {sorted(SECTIONS)}")
+        raise SceneError(unknown[0] or '""', data[unknown[0]],
+                         f"unknown section;{did_you_mean(unknown[0], SECTIONS)} allowed: {sorted(SECTIONS)}")
     for key in REQUIRED:
         if key not in data:
-            raise SceneError(key, None, f"a [{key}] section")
+            keys = ", ".join(f.name for f in dataclasses.fields(SECTIONS[key]))
+            raise SceneError(key, ABSENT, f"every scene needs one ({keys}); an empty one takes the defaults")
     sections = {key: cls.from_table(key, data[key]) for key, cls in SECTIONS.items() if key in data}
     scene = Scene(name=name, **sections)
     _validate_scene(scene)
@@ -302,9 +316,10 @@ def scene_from_dict(data: dict, name: str = "scene") -> Scene:
 
 def _validate_scene(s: Scene) -> None:
     if s.farfield is not None and s.wave is None:
-        raise SceneError("wave", None, "a [wave] section: the far field needs a target wave")
+        raise SceneError("wave", ABSENT, "the far field needs a target wave (wave.theory, height, period or wavelength, depth)")
     if s.sph is not None and s.sph.inlet != "none" and s.wave is None:
-        raise SceneError("wave", None, f"a [wave] section: sph.inlet = '{s.sph.inlet}' needs a wave")
+        raise SceneError("wave", ABSENT, f"sph.inlet = '{s.sph.inlet}' needs a target wave (wave.theory, "
+                                        "height, period or wavelength, depth)")
     if s.wave is not None:
         _validate_wave(s)
     if s.farfield is not None:

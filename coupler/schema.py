@@ -21,13 +21,28 @@ import typing
 from typing import Any
 
 
+class _Absent:
+    """The value of a section the scene lacks (``SceneError(section, ABSENT, needed)``)."""
+
+    def __repr__(self) -> str:
+        return "(absent)"
+
+
+ABSENT = _Absent()
+
+
 class SceneError(ValueError):
-    """A scene value that cannot be used: names the key, the value and what is allowed."""
+    """A scene value that cannot be used: names the key, the value and what is allowed.
+    With ``value`` = :data:`ABSENT` the key is a missing section and ``allowed`` says why
+    the scene needs it."""
 
     def __init__(self, key: str, value: Any, allowed: str):
         self.key = key
         self.value = value
         self.allowed = allowed
+        if value is ABSENT:
+            super().__init__(f"scene section [{key}] is missing: {allowed}")
+            return
         what = ("option" if key.startswith("-") else "argument" if key in ("scene", "report DIR")
                 else "scene key")
         super().__init__(f"{what} '{key}' = {value!r} is not allowed: {allowed}")
@@ -139,6 +154,23 @@ def _coerce(key: str, value: Any, tp, meta: dict) -> Any:
     raise TypeError(f"unsupported field type {tp!r} for {key}")
 
 
+def did_you_mean(word: str, known, prefix: str = "") -> str:
+    """' did you mean 'PREFIXmatch'?' for the known name closest to ``word`` (case folded;
+    difflib's ratio >= 0.6), or '' when none is close."""
+    import difflib
+
+    folded = {k.lower(): k for k in known}
+    match = difflib.get_close_matches(word.lower(), list(folded), n=1)
+    return f" did you mean '{prefix}{folded[match[0]]}'?" if match else ""
+
+
+def _two_d_note(key: str) -> str:
+    """A note for keys of a third dimension (``farfield.ny``, ``sph.tank_width``)."""
+    k = key.lower()
+    third = k in ("y", "ny", "dy", "ly", "v", "width") or k.startswith(("y_", "ny_")) or k.endswith(("_y", "_width"))
+    return " scenes are 2D (x, z) in this version, with no y direction;" if third else ""
+
+
 class Section:
     """Mixin for frozen dataclass sections: loading from a TOML table, and back."""
 
@@ -151,7 +183,8 @@ class Section:
         unknown = sorted(set(table) - set(fields))
         if unknown:
             raise SceneError(f"{name}.{unknown[0]}", table[unknown[0]],
-                             f"unknown key; [{name}] knows {sorted(fields)}")
+                             f"unknown key;{did_you_mean(unknown[0], fields, name + '.')}"
+                             f"{_two_d_note(unknown[0])} [{name}] knows {sorted(fields)}")
         kwargs = {}
         for fname, f in fields.items():
             key = f"{name}.{fname}"

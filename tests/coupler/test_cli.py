@@ -268,7 +268,7 @@ def test_fuzzed_scene_files_never_traceback(tmp_path, capsys, lines):
     err = capsys.readouterr().err
     assert code in (0, 2)
     if code == 2:
-        assert ("scene key '" in err or "argument 'scene'" in err) and "Traceback" not in err
+        assert ("scene key '" in err or "argument 'scene'" in err or "scene section [" in err) and "Traceback" not in err
 
 
 def test_check_advises_against_sigma_stencils_spanning_the_column(capsys):
@@ -413,3 +413,35 @@ def _advises(name, sets, fragment, capsys):
     scene = str(Path(__file__).resolve().parents[2] / "configs" / name)
     assert main(["check", scene] + [a for s in sets for a in ("--set", s)]) == 0
     assert fragment in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--set", "farfield.order", "4"],
+     "option '--set' = 'farfield.order' is not allowed: KEY=VALUE in one word, without spaces "
+     "(--set farfield.order=4): '4' was left over"),
+    (["--set", "farfield.Order=4"], "unknown key; did you mean 'farfield.order'?"),
+    (["--set", "farfeild.order=4"], "did you mean 'farfield'?"),
+    (["--set", "farfield.ny=4"], "scenes are 2D (x, z) in this version"),
+])
+def test_set_mistakes_name_the_fix(tmp_path, capsys, args, expected):
+    assert main(["check", str(scene_file(tmp_path))] + args) == 2
+    err = capsys.readouterr().err
+    assert expected in err and err.count("\n") == 1, err
+
+
+def test_set_reads_numbers_that_toml_refuses(tmp_path, capsys):
+    """TOML wants a digit on both sides of the point; --set takes .5 and 5. as numbers."""
+    from coupler.scene import load_scene
+
+    p = scene_file(tmp_path)
+    assert load_scene(p, ["run.duration=.5", "wave.height=8e-2", "farfield.courant=1."]).run.duration == 0.5
+    assert load_scene(p, ["farfield.courant=1."]).farfield.courant == 1.0
+    assert load_scene(p, ["wave.theory=fenton"]).wave.theory == "fenton"   # a bare word stays one
+
+
+def test_a_missing_run_section_says_so(tmp_path, capsys):
+    p = tmp_path / "sph_only.toml"
+    p.write_text("[sph]\ndp = 0.05\n")
+    assert main(["check", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "scene section [run] is missing: every scene needs one (duration, " in err and "None" not in err

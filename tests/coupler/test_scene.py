@@ -146,7 +146,7 @@ def test_fuzzed_scenes_load_or_fail_with_a_named_key(data):
         scene_from_dict(data)
     except SceneError as exc:
         assert exc.key and isinstance(exc.key, str)
-        assert "not allowed" in str(exc)
+        assert "not allowed" in str(exc) or str(exc).startswith(f"scene section [{exc.key}] is missing: ")
 
 
 @settings(max_examples=150, deadline=None)
