@@ -109,9 +109,10 @@ def advice(scene, damping_reflection=None) -> list[str]:
 
 
 def schedule_advice(scene) -> list[str]:
-    """Output intervals a run cannot keep: longer than the run, or, with a fixed
-    ``farfield.dt``, longer than or not a multiple of the step (records then land on the
-    first step at or after each output time)."""
+    """Output intervals a run cannot keep: longer than the run; particle snapshots of a
+    wave run that do not divide the period (no drift); with a fixed ``farfield.dt``, longer
+    than or not a multiple of the step (records then land on the first step at or after
+    each output time)."""
     lines = []
     run = scene.run
     intervals = [("run.output_interval", run.output_interval)]
@@ -121,6 +122,14 @@ def schedule_advice(scene) -> list[str]:
         if interval > run.duration * (1 + 1e-9):
             lines.append(f"{key} = {interval:g} s is longer than run.duration = {run.duration:g} s: the files "
                          "hold the start and the end only")
+    if scene.sph is not None and scene.sph.inlet != "none" and scene.wave is not None:
+        from coupler.coupled import target_wave
+        from coupler.drift import snapshot_interval_problem
+
+        problem = snapshot_interval_problem(scene.sph.output_interval or run.output_interval,
+                                            target_wave(scene).period, run.duration)
+        if problem:
+            lines.append(problem)
     ff = scene.farfield
     if ff is not None and ff.dt is not None:
         interval = run.output_interval

@@ -321,7 +321,7 @@ def start_on_arrival(scene, kin) -> float:
 
 
 def write_drift_file(scene, out: Path) -> None:
-    from coupler.drift import measure_drift, write_drift
+    from coupler.drift import measure_drift, snapshot_interval_problem, write_drift
 
     from coupler.report import developed_start
 
@@ -339,6 +339,8 @@ def write_drift_file(scene, out: Path) -> None:
     x_end = sph.tank_length - sph.damping_length
     drift = measure_drift(out / "particles.h5part", wave, x0=0.0, water_depth=sph.water_depth,
                           ramp_time=ramp + 2 * wave.period, x_end=x_end)
-    write_drift(out / "drift.nc", drift, scene.attrs())
+    interval = sph.output_interval or scene.run.output_interval
+    write_drift(out / "drift.nc", drift, scene.attrs(),
+                note=snapshot_interval_problem(interval, wave.period, scene.run.duration))
 
 

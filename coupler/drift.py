@@ -31,6 +31,27 @@ import numpy as np
 from sph.particles import BUFFER
 
 
+#: a particle's t1 must have a snapshot within this fraction of T (plus 1e-9 s)
+ON_TIME_TOLERANCE = 1e-6
+
+
+def snapshot_interval_problem(interval: float, period: float, duration: float) -> str | None:
+    """Why particle snapshots every ``interval`` cannot measure the drift of every particle
+    of a wave of ``period`` over a run of ``duration`` (None when they can): t2 - n T must
+    be a snapshot time for every whole n in the run, to within ON_TIME_TOLERANCE T, so T
+    must be a whole multiple k of the interval to that accuracy times the number of
+    periods. (When only some n land on snapshots, 3 T = 20 x 0.3 s say, only the
+    particles whose t1 does are measured.)"""
+    k = round(period / interval)
+    periods = max(duration / period, 1.0)
+    if k >= 1 and abs(k * interval - period) * periods <= ON_TIME_TOLERANCE * period:
+        return None
+    return (f"particle snapshots every {interval:g} s do not divide the wave period T = {period:.10g} s: "
+            "drift.nc (the Stokes drift, measured over whole periods) leaves out every particle whose "
+            "start falls between snapshots, and stays NaN when all do; set sph.output_interval to T / k, "
+            f"e.g. {period / 4:.10g} (T/4)")
+
+
 def group_velocity(wave) -> float:
     """Linear group velocity of the wave's phase speed and depth (``linear_group_velocity``)."""
     from potential_flow.waves import linear_group_velocity
@@ -93,7 +114,7 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     vel = (x2 - x_at_t1) / (t2 - t_at)
     # the orbital motion cancels only over whole periods: a particle whose t1 has no
     # snapshot (snapshot interval not dividing T) is left out rather than biased
-    on_time = np.abs(t_at - t1) <= 1e-6 * T + 1e-9
+    on_time = np.abs(t_at - t1) <= ON_TIME_TOLERANCE * T + 1e-9
     valid = ok & alive & np.isfinite(vel) & on_time
     edges = np.linspace(-water_depth, 0.0, n_bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
@@ -123,7 +144,8 @@ def depth_averaged_error(drift: dict, region: str = "buffer") -> float:
                  / np.mean(drift["stokes_drift"][m]))
 
 
-def write_drift(path: str | Path, drift: dict, attrs: dict) -> None:
+def write_drift(path: str | Path, drift: dict, attrs: dict, note: str | None = None) -> None:
+    """drift.nc; ``note``: why the drift could not be measured (a ``note`` attribute)."""
     import xarray as xr
 
     from coupler.output.conventions import cf
@@ -136,5 +158,6 @@ def write_drift(path: str | Path, drift: dict, attrs: dict) -> None:
         attrs={**attrs, "t2": drift["t2"],
                "buffer_depth_averaged_error": depth_averaged_error(drift, "buffer"),
                "fluid_depth_averaged_error": depth_averaged_error(drift, "fluid"),
-               "buffer_resident_depth_averaged_error": depth_averaged_error(drift, "buffer_resident")})
+               "buffer_resident_depth_averaged_error": depth_averaged_error(drift, "buffer_resident"),
+               **({"note": note} if note else {})})
     ds.to_netcdf(path, engine="h5netcdf")

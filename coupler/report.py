@@ -169,6 +169,8 @@ def run_summary(d: Path, keep_history: bool = False) -> dict:
         with _open(d / "drift.nc") as ds:
             out["drift_error_buffer"] = float(ds.attrs.get("buffer_depth_averaged_error", np.nan))
             out["drift_error_fluid"] = float(ds.attrs.get("fluid_depth_averaged_error", np.nan))
+            if "note" in ds.attrs:
+                out["drift_note"] = str(ds.attrs["note"])
             if "buffer_resident_depth_averaged_error" in ds.attrs:
                 out["drift_error_buffer_resident"] = float(ds.attrs["buffer_resident_depth_averaged_error"])
     if _current(d / "sph_diagnostics.nc"):
@@ -439,6 +441,9 @@ def make_report(dirs: list[Path], out: Path) -> list[str]:
             lines.append(f"{d}: ignored {', '.join(stale)}: written by another scene than the last run's "
                          "(run_info.json)")
     rows = [run_summary(d, keep_history=True) for d in dirs]
+    for d, r in zip(dirs, rows):
+        if "drift_note" in r:
+            lines.append(f"{d}: no drift: {r['drift_note']}")
     _plot_gauges(dirs, out, lines)
     _plot_drift(dirs, out, lines)
     for d in dirs:

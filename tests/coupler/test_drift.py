@@ -76,3 +76,49 @@ def test_buffer_particles_that_became_fluid_are_told_apart(tmp_path):
     assert abs(depth_averaged_error(d, "buffer_resident")) < 0.01
     assert depth_averaged_error(d, "buffer") > 0.5            # (2 x 1 + 3) / 3 - 1 = 0.67
     assert d["count_buffer_resident"].sum() == (x0 < -0.15).sum()
+
+
+@pytest.mark.parametrize("interval, divides", [(0.5, True), (0.4, True), (1.3, False), (2.0 / 3.0 + 1e-4, False),
+                                               (0.3, False)])
+def test_the_snapshot_rule_predicts_whether_the_drift_is_measured(tmp_path, interval, divides):
+    """snapshot_interval_problem (the advice line and drift.nc's note) against what
+    measure_drift gets from snapshots every ``interval`` (T = 2 s, 16 s): an interval that
+    divides T measures every particle; one that does not measures none, or, by luck, those
+    whose t1 = t2 - n T lands on a snapshot (0.3 s here: t2 = 15.9 s and every particle's
+    n = 6, 15.9 - 12 = 13 x 0.3), so it is flagged too."""
+    from coupler.drift import snapshot_interval_problem
+
+    path = tmp_path / "p.h5part"
+    write_paths(path, interval, 16.0, WAVE.stokes_drift)
+    d = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=2.0, x_end=10.0)
+    problem = snapshot_interval_problem(interval, WAVE.period, 16.0)
+    assert (problem is None) == divides, (interval, problem)
+    finite = np.isfinite(depth_averaged_error(d, "fluid"))
+    if divides:
+        assert finite and d["count_fluid"].sum() == 200
+    elif interval != 0.3:
+        assert not finite
+        assert f"every {interval:g} s do not divide the wave period T = 2 s" in problem
+
+
+def test_a_wave_scene_whose_snapshots_miss_the_period_gets_advice():
+    from coupler.build import advice
+    from coupler.scene import load_scene
+    from pathlib import Path
+
+    scene = Path(__file__).resolve().parents[2] / "configs" / "stokes2_deep.toml"
+    assert not any("do not divide the wave period" in a for a in advice(load_scene(scene)))
+    lines = advice(load_scene(scene, ["sph.output_interval=0.5"]))
+    assert any("snapshots every 0.5 s do not divide the wave period T = 1.128226899 s" in a for a in lines)
+
+
+def test_report_says_why_the_drift_is_missing(tmp_path):
+    from coupler.drift import snapshot_interval_problem, write_drift
+    from coupler.report import make_report
+
+    path = tmp_path / "p.h5part"
+    write_paths(path, 1.3, 15.6, WAVE.stokes_drift)
+    d = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=2.0, x_end=10.0)
+    write_drift(tmp_path / "drift.nc", d, {}, note=snapshot_interval_problem(1.3, WAVE.period, 15.6))
+    lines = make_report([tmp_path], tmp_path / "fig")
+    assert any(line.startswith(f"{tmp_path}: no drift: particle snapshots every 1.3 s do not divide") for line in lines)
