@@ -43,10 +43,10 @@ def plan(scene) -> list[str]:
                                                    "far field's wave in from rest)")
                 lines.append(f"SPH at rest until t = {c.sph_start:g} s (coupling.sph_start){ramp}")
             elif waits_for_arrival(scene):
-                from coupler.cost import estimated_sph_start
+                from coupler.cost import linear_arrival_time
 
-                t = estimated_sph_start(scene)
-                when = f" (about t = {t:.1f} s by linear theory)" if t > 0 else ""
+                t = linear_arrival_time(scene)   # not clipped to run.duration, as the advice's
+                when = f" (about t = {t:.1f} s by linear theory)" if t is not None and t > 0 else ""
                 lines.append(f"SPH at rest until the far-field wave reaches the inlet: it starts when |eta| at the "
                              f"interface reaches {100 * arrival_threshold(scene):g} % of H/2{when}; "
                              "coupling.arrival_threshold = 0 starts it at t = 0")

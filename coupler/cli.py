@@ -139,12 +139,12 @@ def _load(args):
 
 def cmd_check(args) -> int:
     from coupler.build import advice, damping_reflection_of, plan
-    from coupler.cost import PROCESS_BASE_MB, farfield_cost, sph_cost
+    from coupler.cost import PROCESS_BASE_MB, farfield_cost, first_run_compile_s, sph_cost
 
     scene = _load(args)
     refl = damping_reflection_of(scene)
     report = {"scene": scene.to_dict(), "builds": plan(scene), "advice": advice(scene, refl),
-              "wave": wave_summary(scene)}
+              "wave": wave_summary(scene), "compile_s": first_run_compile_s(scene)}
     if scene.farfield is not None:
         report["farfield"] = farfield_cost(scene) | {"layout": scene.farfield_layout()}
     if scene.sph is not None:
@@ -184,11 +184,14 @@ def cmd_check(args) -> int:
         print(f"SPH: {n['total']} particles ({n['fluid']} fluid, {n['boundary']} boundary, {n['buffer']} buffer), "
               f"h = {s['h']:.4g} m, c0 = {s['c0']:.3g} m/s")
         span = f" from t = {s['start_s']:.1f} s" if s["start_s"] > 0 else ""
-        print(f"  dt ~{s['dt']:.3g} s, ~{s['steps']} steps{span}, expected wall time ~{s['wall_s']:.0f} s, "
-              f"memory ~{s['memory_mb']:.0f} MB (+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
+        print(f"  dt ~{s['dt']:.3g} s, ~{s['steps']} steps{span}, expected wall time ~{s['wall_s']:.0f} s "
+              f"on {s['threads']} thread{'s' if s['threads'] > 1 else ''}, memory ~{s['memory_mb']:.0f} MB (+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
         if s["damping_reflection"] is not None:
             print(f"  damping zone reflects ~{100 * s['damping_reflection']:.1f} % of the wave amplitude "
                   "(linear theory)")
+    if report["compile_s"]:
+        print(f"first run: numba's cache holds no compiled kernels yet, so this run also compiles them "
+              f"(~{report['compile_s']:.0f} s more, once)")
     for line in report["advice"]:
         print(f"advice: {line}")
     for line in report.get("suggestions", []):

@@ -7,6 +7,7 @@ The throughput constants are calibrated on this project's benchmarks
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 # Far field: wall = start-up + steps (per-step overhead + points / rate), one core. Until
 # 2026-12-16 a single rate of 1.3e5 point-steps/s (2026-12-14, before the compiled GMRES), which
@@ -44,6 +45,13 @@ FARFIELD_POINT_STEPS_PER_S = {"fd": 1.0e6, "spectral": 9.0e5}
 # A second set of three half an hour later ran 20-40 % slower (20.3 / 36.3 / 35.5 s); over all six
 # runs 1.15e7 gives 0.86 / 0.93 / 0.96 of the medians.
 SPH_PARTICLE_INTERACTIONS_PER_S = 1.15e7
+# the threads the rate above was measured on; other thread counts scale it linearly (one
+# thread measured about 2x the 2-thread time, docs review 2026-12-16; more than 2 is untested)
+SPH_CALIBRATION_THREADS = 2
+# first run on a machine, numba's cache empty (2026-12-16, NUMBA_CACHE_DIR emptied): a 0.1 s
+# coupled_stokes2 at dp 0.05 took 32.6 s cold against 3.7 s warm, farfield_streamfunction
+# 6.0 s against 2.9 s; the dam break 40.6 against 11.2 s (docs review)
+COMPILE_S = {"potential_flow": 3.0, "sph": 30.0}
 # float32 pair arithmetic (sph.float32): 69.6 / 52.6 s = 1.32x on the dam break, 1.10x on
 # coupled_stokes2 (where mDBC, the inlet and the far field take a larger share), 1.28x on
 # stokes2_intermediate at dp 0.02 (32.2 / 25.1 s, 0.3 s, 2 threads, 2026-12-15)
@@ -190,6 +198,37 @@ def scene_group_velocity(scene) -> float:
     return linear_group_velocity(L / T, 2 * math.pi * scene.wave.depth / L)
 
 
+def run_threads(scene) -> int:
+    """The numba threads a run gets: ``run.threads`` (at most the cores), or every core."""
+    import os
+
+    cores = os.cpu_count() or 1
+    return min(scene.run.threads, cores) if scene.run.threads else cores
+
+
+def numba_cache_present(package: str) -> bool:
+    """Whether numba's on-disk cache holds compiled kernels of ``package`` (``sph``,
+    ``potential_flow``): in ``NUMBA_CACHE_DIR/<package>_*`` when that is set, else in the
+    package's ``__pycache__``. Best effort (a stale cache counts as present)."""
+    import importlib.util
+    import os
+
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if cache_dir:
+        return any(Path(cache_dir).glob(f"{package}_*/*.nbi"))
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        return False
+    return any((Path(p) / "__pycache__").glob("*.nbi") for p in spec.submodule_search_locations)
+
+
+def first_run_compile_s(scene) -> float:
+    """Seconds of numba compilation a run adds when the cache of a package it builds is
+    empty (the first run after an install or an update), from COMPILE_S."""
+    parts = (["potential_flow"] if scene.farfield is not None else []) + (["sph"] if scene.sph is not None else [])
+    return sum(COMPILE_S[p] for p in parts if not numba_cache_present(p))
+
+
 def sph_cost(scene) -> dict:
     sph = scene.sph
     counts = sph_particle_counts(sph)
@@ -202,9 +241,11 @@ def sph_cost(scene) -> dict:
     start = estimated_sph_start(scene)
     steps = math.ceil((scene.run.duration - start) / dt)
     size = max(1.0, counts["total"] / SPH_SIZE_REFERENCE) ** SPH_SIZE_EXPONENT
-    return dict(particles=counts, h=sph.h, c0=c0, dt=dt, start_s=start, steps=steps,
+    threads = run_threads(scene)
+    return dict(particles=counts, h=sph.h, c0=c0, dt=dt, start_s=start, steps=steps, threads=threads,
                 wall_s=counts["total"] * steps * interactions_per_step(sph) * neighbour_factor(sph)
-                * size / (SPH_PARTICLE_INTERACTIONS_PER_S * (SPH_FLOAT32_SPEEDUP if sph.float32 else 1.0)),
+                * size * SPH_CALIBRATION_THREADS / threads
+                / (SPH_PARTICLE_INTERACTIONS_PER_S * (SPH_FLOAT32_SPEEDUP if sph.float32 else 1.0)),
                 memory_mb=counts["total"] * SPH_BYTES_PER_PARTICLE / 1e6)
 
 

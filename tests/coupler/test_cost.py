@@ -73,3 +73,42 @@ def test_estimated_farfield_grid_and_step_are_the_runs(name, sets, tmp_path):
         model, _ = build_farfield_for_coupling(scene, None)
     assert (est["nx"], est["nz"]) == (model.grid.nx, model.grid.nz)
     assert est["dt"] == pytest.approx(model.dt, rel=1e-12)
+
+
+def test_sph_wall_estimate_scales_with_run_threads(monkeypatch):
+    """The rate is measured on 2 threads (SPH_CALIBRATION_THREADS); one thread took about
+    twice as long, so run.threads = 1 doubles the estimate; 0 takes every core."""
+    import os
+
+    from coupler.cost import sph_cost
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    base = sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml"))
+    one = sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml", ["run.threads=1"]))
+    assert base["threads"] == 2 and one["threads"] == 1
+    assert one["wall_s"] == pytest.approx(2 * base["wall_s"], rel=1e-12)
+    many = sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml", ["run.threads=8"]))
+    assert many["threads"] == 2   # no more threads than cores
+
+
+def test_first_run_compile_time_follows_the_numba_cache(tmp_path, monkeypatch):
+    from coupler.cost import COMPILE_S, first_run_compile_s
+
+    scene = load_scene(CONFIGS / "coupled_stokes2.toml")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert first_run_compile_s(scene) == COMPILE_S["sph"] + COMPILE_S["potential_flow"]
+    (tmp_path / "sph_0123").mkdir()
+    (tmp_path / "sph_0123" / "kernels.f-1.py311.nbi").write_bytes(b"")
+    assert first_run_compile_s(scene) == COMPILE_S["potential_flow"]
+    assert first_run_compile_s(load_scene(CONFIGS / "dam_break.toml")) == 0.0
+
+
+def test_the_plan_gives_the_wave_arrival_even_after_the_run_ends():
+    """check's builds line and its advice line quote the same arrival (it was clipped to
+    run.duration in the builds line: 'about t = 1.0 s' against the advice's 3.4 s)."""
+    from coupler.build import plan
+    from coupler.cost import linear_arrival_time
+
+    scene = load_scene(CONFIGS / "coupled_stokes2.toml", ["run.duration=1"])
+    t = linear_arrival_time(scene)
+    assert t > 3.0 and any(f"about t = {t:.1f} s by linear theory" in line for line in plan(scene))
