@@ -41,29 +41,42 @@ def wave_summary(scene) -> dict | None:
             "fraction_of_limit": w.height / hlim, "ursell": ursell_number(w.height, w.depth, L)}
 
 
-_SET_HELP = "override a scene key with a TOML value (repeatable): farfield.order=4, gauges.x=[1.0,2.5]"
+_EXIT_CODES = """exit codes: 0 done; 2 bad input (scene key, file, option), before any work; 3 a run that
+stopped (instability, particle guard, failed MPI rank), outputs so far readable; 130 Ctrl-C;
+143 SIGTERM"""
+
+_SET_HELP = ("override a scene key with a TOML value (repeatable): farfield.order=4, gauges.x=[1.0,2.5]; "
+             "every key: docs/scene_keys.md")
 
 
 def _parser() -> argparse.ArgumentParser:
     from coupler.scene import VERSION
 
-    p = _Parser(prog="wavecouple", description="Coupled potential-flow / SPH wave simulations")
+    p = _Parser(prog="wavecouple", description="Coupled potential-flow / SPH wave simulations",
+                epilog=_EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"wavecouple {VERSION}")
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run what the scene holds")
+    r = sub.add_parser("run", help="run what the scene holds", epilog=_EXIT_CODES,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("scene", help="scene file (TOML), e.g. configs/coupled_stokes2.toml")
-    r.add_argument("--out", default=None, help="output folder (default runs/<scene name>)")
+    r.add_argument("--out", default=None, help="output folder (default runs/<scene name>, under the current folder)")
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help=_SET_HELP)
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.add_argument("--restart", default=None, metavar="DIR", help="resume a coupled job from its checkpoint")
-    c = sub.add_parser("check", help="validate and print the resolved scene and a cost estimate")
+    r.add_argument("--restart", default=None, metavar="DIR",
+                   help="resume the run in DIR from its newest checkpoint (any scene; the run that wrote DIR "
+                        "needs run.checkpoint_interval, and this one the same scene file and --set overrides; "
+                        "an MPI job under the same mpiexec)")
+    c = sub.add_parser("check", help="validate and print the resolved scene and a cost estimate",
+                       epilog=_EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
     c.add_argument("scene", help="scene file (TOML)")
     c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help=_SET_HELP)
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.add_argument("--tolerance", action="append", default=[], metavar="METRIC=VALUE",
-                   help="suggest settings meeting e.g. amplitude=0.05")
+                   help="suggest measured settings that meet a tolerance, cheapest first (repeatable): "
+                        "amplitude (first-harmonic amplitude error, relative: 0.05 = 5 %%), phase (degrees), "
+                        "drift (depth-averaged buffer drift error, relative)")
     rep = sub.add_parser("report", help="figures and a summary table from run folders")
     rep.add_argument("dirs", nargs="+", help="run folders (the --out of wavecouple run)")
     rep.add_argument("--out", default=None, help="figure folder (default: the first run folder)")
@@ -234,8 +247,7 @@ def cmd_run(args) -> int:
 
         numba.set_num_threads(min(scene.run.threads, numba.config.NUMBA_NUM_THREADS))
     if scene.coupling is not None and scene.coupling.transport == "mpi":
-        create_output_folder(out)
-        return _run_mpi(scene, out, progress, args)
+        return _run_mpi(scene, out, progress, args)   # creates the folder once the ranks are right
     ranks, rank = launched_ranks()
     if ranks > 1:   # every rank would run the whole scene and write the same files
         transport = scene.coupling.transport if scene.coupling is not None else None
@@ -274,12 +286,15 @@ def _run_mpi(scene, out, progress, args) -> int:
             from dataclasses import replace
 
             scene = replace(scene, coupling=replace(scene.coupling, transport="inprocess"))
+            create_output_folder(out)
             return _run_scene(scene, out, progress)
         return _fail("coupling.transport = 'mpi' needs two ranks: start it with "
                      "`mpiexec -n 2 wavecouple run SCENE` (or set coupling.transport = 'inprocess')",
                      EXIT_BAD_INPUT)
     from coupler.mpi_run import run_mpi
 
+    if comm.Get_size() == 2:
+        create_output_folder(out)   # (every rank: mkdir with exist_ok; a third rank is refused by run_mpi)
     return run_mpi(scene, out, progress, comm, restart=args.restart)
 
 

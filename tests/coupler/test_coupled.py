@@ -175,6 +175,7 @@ def test_mpi_scene_on_one_rank_falls_back_or_explains(tmp_path, capsys):
                  "--set", "coupling.fallback=false"] + QUICK)
     assert code == 2
     assert "mpiexec -n 2" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()   # refused before any work: no empty output folder
 
 
 @pytest.mark.mpi
