@@ -122,6 +122,14 @@ def schedule_advice(scene) -> list[str]:
         if interval > run.duration * (1 + 1e-9):
             lines.append(f"{key} = {interval:g} s is longer than run.duration = {run.duration:g} s: the files "
                          "hold the start and the end only")
+    ck = run.checkpoint_interval
+    if ck is not None:
+        ratio = ck / run.output_interval
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            lines.append(f"run.checkpoint_interval = {ck:g} s is not a multiple of run.output_interval = "
+                         f"{run.output_interval:g} s: the time loop lands a step on every checkpoint time, so "
+                         "those extra short steps change the run (measured: 4.8e-4 m in farfield.nc's eta "
+                         "at 7.03 s against 0.1 s); a multiple keeps it bit for bit the run without checkpoints")
     if scene.sph is not None and scene.sph.inlet != "none" and scene.wave is not None:
         from coupler.coupled import target_wave
         from coupler.drift import snapshot_interval_problem

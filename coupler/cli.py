@@ -223,13 +223,14 @@ def output_folder(text: str | None, scene_name: str) -> Path:
     return out
 
 
-def create_output_folder(out: Path) -> None:
+def create_output_folder(out: Path, key: str = "--out") -> None:
+    """Create the run folder (``key``: the option that named it, for the message)."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise SceneError("--out", str(out), f"a folder that can be created ({exc.strerror})") from None
+        raise SceneError(key, str(out), f"a folder that can be created ({exc.strerror})") from None
     if not os.access(out, os.W_OK | os.X_OK):
-        raise SceneError("--out", str(out), "a folder this user can write to")
+        raise SceneError(key, str(out), "a folder this user can write to")
 
 
 def cmd_run(args) -> int:
@@ -258,7 +259,7 @@ def cmd_run(args) -> int:
         message = (f"started on {ranks} MPI ranks, but {what}: each rank would run it and write the "
                    f"same files in {out}. Run it without mpiexec{fix}")
         return _fail(message, EXIT_BAD_INPUT) if rank == 0 else EXIT_BAD_INPUT
-    create_output_folder(out)
+    create_output_folder(out, "--out" if args.restart is None else "--restart")
     return _run_scene(scene, out, progress, restart=args.restart)
 
 
@@ -286,15 +287,16 @@ def _run_mpi(scene, out, progress, args) -> int:
             from dataclasses import replace
 
             scene = replace(scene, coupling=replace(scene.coupling, transport="inprocess"))
-            create_output_folder(out)
-            return _run_scene(scene, out, progress)
+            create_output_folder(out, "--out" if args.restart is None else "--restart")
+            return _run_scene(scene, out, progress, restart=args.restart)   # in-process checkpoints
         return _fail("coupling.transport = 'mpi' needs two ranks: start it with "
                      "`mpiexec -n 2 wavecouple run SCENE` (or set coupling.transport = 'inprocess')",
                      EXIT_BAD_INPUT)
     from coupler.mpi_run import run_mpi
 
     if comm.Get_size() == 2:
-        create_output_folder(out)   # (every rank: mkdir with exist_ok; a third rank is refused by run_mpi)
+        # every rank: mkdir with exist_ok; a third rank is refused by run_mpi
+        create_output_folder(out, "--out" if args.restart is None else "--restart")
     return run_mpi(scene, out, progress, comm, restart=args.restart)
 
 
@@ -303,13 +305,16 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
     from coupler.build import advice, build_simulation, plan
     from coupler.restart import attach_checkpoints, common_checkpoint_time, output_files, restore
 
+    if restart is not None:   # refused before the plan and the build
+        from coupler.restart import check_checkpoint, checkpoints
+
+        out = Path(restart)
+        key = common_checkpoint_time(out, ("inprocess",))
+        check_checkpoint(checkpoints(out)["inprocess"][key], scene, out)
     for line in plan(scene):
         print(f"wavecouple: {line}", file=sys.stderr)
     for line in advice(scene):
         print(f"wavecouple: advice: {line}", file=sys.stderr)
-    if restart is not None:
-        out = Path(restart)
-        key = common_checkpoint_time(out, ("inprocess",))
     with output_files(resume=restart is not None) as files:
         sim, summary = build_simulation(scene, out, progress)
     attach_checkpoints(sim, scene, out, "inprocess", files)

@@ -95,7 +95,7 @@ def interruption(exc: BaseException | None) -> tuple[int, str] | None:
 # Run-time stops that are the physics or the coupling refusing to go on (a blow-up, a guard,
 # a failed peer), not a defect: a message and EXIT_STOPPED, no traceback. Matched by class
 # name so that the CLI needs no numba import to recognise them.
-STOP_ERRORS = frozenset({"InstabilityError", "GuardError", "CouplingError"})
+STOP_ERRORS = frozenset({"InstabilityError", "GuardError", "CouplingError", "DiskFullError"})
 
 
 def stopped(exc: BaseException) -> bool:

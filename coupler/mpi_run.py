@@ -79,12 +79,20 @@ def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_co
                      progress=False, label="far field")
     state = {"sender": sender}
     attach_checkpoints(sim, scene, out, "farfield", files, state)
-    if restart_key is not None:
-        restore(out, "farfield", restart_key, sim, files, scene, state)
-    try:
+    try:   # a failed restore must reach the SPH rank too, or it waits for frames for ever
+        if restart_key is not None:
+            restore(out, "farfield", restart_key, sim, files, scene, state)
+            # the sender's credit as the far field reached the checkpoint time, up to a window
+            # ahead of the SPH; the SPH rank restored at that time has consumed every frame up
+            # to it, so the credit starts there (with the saved one, a far field that was a
+            # whole window ahead waited for an acknowledgement the SPH never sends)
+            sender.acked = max(sender.acked, round(sampler.index_of(model.time)))
         sim.run()
     except BaseException as exc:
-        sender.send_error(f"{type(exc).__name__}: {exc}")
+        if isinstance(exc, SceneError):
+            sender.send_error(str(exc), code=EXIT_BAD_INPUT)
+        else:
+            sender.send_error(f"{type(exc).__name__}: {exc}")
         sender.close()
         raise
     sender.finish()
@@ -139,11 +147,13 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
         return 2
     restart_key = None
     if restart is not None:
-        from coupler.restart import common_checkpoint_time
+        from coupler.restart import check_checkpoint, checkpoints, common_checkpoint_time
 
         out = Path(restart)
-        try:
+        try:   # the same files on both ranks: both refuse alike, before building
             restart_key = common_checkpoint_time(out, ("farfield", "sph"))
+            for role in ("farfield", "sph"):
+                check_checkpoint(checkpoints(out)[role][restart_key], scene, out)
         except SceneError as exc:
             if rank == 0:
                 print(f"wavecouple: {exc}", file=sys.stderr)

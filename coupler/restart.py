@@ -1,18 +1,29 @@
 """Checkpoints on a schedule, and ``--restart DIR``.
 
-Every ``run.checkpoint_interval`` each process writes
-``checkpoint_<role>_<time>.h5`` with the complete state of its model, its
-schedules and the record counts of its output files (keeping the two newest).
+Every ``run.checkpoint_interval`` (from the first interval on: a checkpoint at t = 0
+would only restart the run) each process writes ``checkpoint_<role>_<time>.h5`` with
+the complete state of its model, its schedules and the record counts of its output
+files, with the version, the scene and its hash as attributes. Each role keeps its
+checkpoints from the newest time every role of the run has, plus the common time
+before that: an MPI far field runs up to ``coupling.window`` frames ahead of the SPH,
+and keeping its own two newest once deleted every time the SPH had reached. A
+checkpoint that cannot be written (a full disk) is reported and skipped; the run goes
+on and the older checkpoints stay.
 A restart rebuilds the run from the same scene with its output files reopened,
-loads the newest checkpoint that every role has (so the far-field and SPH ranks
-of an MPI job agree on the time), drops output records written after it, and
-carries on: the continued run is the uninterrupted one, bit for bit. Output records are
+loads the newest checkpoint that every role has and that opens (so the far-field and
+SPH ranks of an MPI job agree on the time; a truncated newest one falls back to the
+one before), drops output records written after it, and carries on: the continued
+run is the uninterrupted one, bit for bit (with the same compiled numba kernels:
+README, "MPI"). A different scene, --set override or version is refused, naming what
+differs. Output records are
 stamped from the model's time alone (:meth:`coupler.schedules.TimeInterval.stamp`), so the
 continued records carry the same times as the uninterrupted run's.
 """
 from __future__ import annotations
 
+import json
 import re
+import sys
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -45,9 +56,11 @@ def _state(sim, files, extra: dict) -> dict:
 class Checkpointer:
     """A callback writing the state of one role's run (keeps the two newest)."""
 
-    def __init__(self, directory: Path, role: str, sim, files: list, scene, extra: dict | None = None):
+    def __init__(self, directory: Path, role: str, sim, files: list, scene, extra: dict | None = None,
+                 roles: tuple[str, ...] | None = None):
         self.directory = Path(directory)
         self.role = role
+        self.roles = roles or (role,)
         self.sim = sim
         self.files = files
         self.scene = scene
@@ -55,22 +68,51 @@ class Checkpointer:
         self.written: list[Path] = []
 
     def __call__(self, model) -> None:
+        if model.time == 0.0 and model.iteration == 0:
+            return   # the start: restarting from it is running again
+        from coupler.scene import VERSION
+
         with deferred_interrupts():   # a signal now would leave a flush half done
             flush_all()  # the checkpoint's record counts must match the files
             path = self.directory / f"checkpoint_{self.role}_{model.time:.9f}.h5"
-            write_checkpoint(path, _state(self.sim, self.files, self.extra),
-                             {"time": model.time, "iteration": model.iteration, "scene_sha256": self.scene.hash,
-                              "role": self.role})
+            try:
+                from coupler.output.space import DiskFullError, ensure_space
+
+                # the last one's size is the next one's, near enough
+                need = max((p.stat().st_size for p in self.written if p.exists()), default=0)
+                ensure_space(self.directory, need, path.name)
+                write_checkpoint(path, _state(self.sim, self.files, self.extra),
+                                 {"time": model.time, "iteration": model.iteration, "scene_sha256": self.scene.hash,
+                                  "role": self.role, "wavecouple_version": VERSION,
+                                  "scene": json.dumps(self.scene.to_dict(), sort_keys=True)})
+            except (OSError, RuntimeError, DiskFullError) as exc:   # h5py reports a full disk as either
+                path.with_suffix(".tmp").unlink(missing_ok=True)
+                older = sorted(checkpoints(self.directory).get(self.role, {}), key=float)
+                kept = f"the one at t = {float(older[-1]):g} s is intact" if older else "there is no older one"
+                print(f"wavecouple: could not write checkpoint {path.name} ({exc}); the run goes on without it "
+                      f"and {kept}", file=sys.stderr)
+                return
             self.written.append(path)
-            prune_checkpoints(self.directory, self.role, keep=2)
+            prune_checkpoints(self.directory, self.role, keep=2, roles=self.roles)
 
 
-def prune_checkpoints(directory: Path, role: str, keep: int = 2) -> None:
-    """Delete all but the ``keep`` newest checkpoints of ``role``, newest by the time in
-    the name (sorting the names would put t = 100 s before t = 5 s and delete it)."""
-    found = sorted(checkpoints(directory).get(role, {}).items(), key=lambda kv: float(kv[0]))
-    for _, path in found[:-keep] if keep > 0 else found:
-        path.unlink(missing_ok=True)
+def prune_checkpoints(directory: Path, role: str, keep: int = 2, roles: tuple[str, ...] | None = None) -> None:
+    """Delete ``role``'s checkpoints older than the ``keep`` newest times that every role
+    in ``roles`` (default: ``role`` alone) has; those and any later ones stay (the other
+    roles may still reach them). Newest by the time in the name (sorting the names would
+    put t = 100 s before t = 5 s)."""
+    found = checkpoints(directory)
+    mine = found.get(role, {})
+    common = sorted(set.intersection(*(set(found.get(r, {})) for r in (roles or (role,)))), key=float)
+    if keep <= 0:
+        doomed = list(mine)
+    elif len(common) < keep:
+        return
+    else:
+        oldest_kept = float(common[-keep])
+        doomed = [t for t in mine if float(t) < oldest_kept]
+    for t in doomed:
+        mine[t].unlink(missing_ok=True)
 
 
 def checkpoints(directory: Path) -> dict[str, dict[str, Path]]:
@@ -83,28 +125,89 @@ def checkpoints(directory: Path) -> dict[str, dict[str, Path]]:
     return found
 
 
+_HOW = {("farfield", "sph"): "an MPI job's: restart it under `mpiexec -n 2` with coupling.transport = 'mpi'",
+        ("inprocess",): "a one-process run's: restart it without mpiexec (coupling.transport not 'mpi')"}
+
+
 def common_checkpoint_time(directory: Path, roles: tuple[str, ...]) -> str:
+    """The newest time at which every role has a checkpoint that opens; an unreadable
+    newer one (a truncated file) is named and passed over."""
     found = checkpoints(directory)
     missing = [r for r in roles if r not in found]
     if missing:
-        raise SceneError("--restart", str(directory), f"a run folder with checkpoints of {list(roles)} "
-                         f"(none for {missing}); set run.checkpoint_interval in the first run")
-    common = set.intersection(*(set(found[r]) for r in roles))
+        held = tuple(sorted(found))
+        if held:
+            what = _HOW.get(held, f"of {list(held)}")
+            raise SceneError("--restart", str(directory), f"checkpoints of {list(roles)} for this run; the folder's "
+                                                          f"checkpoints are {what}")
+        raise SceneError("--restart", str(directory), "a run folder with checkpoints; the run that wrote it needs "
+                                                      "run.checkpoint_interval (it has none)")
+    common = sorted(set.intersection(*(set(found[r]) for r in roles)), key=float, reverse=True)
     if not common:
-        raise SceneError("--restart", str(directory), f"checkpoints of {list(roles)} at a common time")
-    return max(common, key=float)
+        raise SceneError("--restart", str(directory), f"checkpoints of {list(roles)} at a common time (the "
+                         f"folder holds {', '.join(f'{r}: {sorted(found[r], key=float)}' for r in roles)})")
+    for t in common:
+        bad = [found[r][t].name for r in roles if not _readable(found[r][t])]
+        if not bad:
+            return t
+        print(f"wavecouple: checkpoint {', '.join(bad)} cannot be read (truncated or corrupt); trying the one "
+              "before", file=sys.stderr)
+    raise SceneError("--restart", str(directory), "a folder with a readable checkpoint; every one is truncated or "
+                                                  "corrupt")
+
+
+def _readable(path: Path) -> bool:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            return "time" in f.attrs and "model" in f
+    except OSError:
+        return False
+
+
+def scene_differences(old: dict, new: dict) -> list[str]:
+    """'section.key: old -> new' for every key the two resolved scenes set differently."""
+    out = []
+    for sec in sorted(set(old) | set(new)):
+        a, b = old.get(sec), new.get(sec)
+        if a is None or b is None:
+            out.append(f"[{sec}]: {'absent' if a is None else 'present'} -> {'absent' if b is None else 'present'}")
+            continue
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                out.append(f"{sec}.{key}: {a.get(key)!r} -> {b.get(key)!r}")
+    return out
 
 
 def restore(directory: Path, role: str, time_key: str, sim, files: list, scene, extra: dict | None = None) -> float:
     """Load ``role``'s checkpoint at ``time_key`` into a freshly built run; returns its time."""
     path = checkpoints(directory)[role][time_key]
+    check_checkpoint(path, scene, directory)
     attrs = read_checkpoint(path, _state(sim, files, extra or {}))
-    if attrs.get("scene_sha256") != scene.hash:
-        raise SceneError("--restart", str(directory),
-                         "the scene (and --set overrides) that wrote the checkpoint; this one differs")
     for f in files:
         f.truncate()
     return float(attrs["time"])
+
+
+def check_checkpoint(path: Path, scene, directory: Path) -> None:
+    """Refuse a checkpoint written by another scene (naming the keys that differ) or by
+    another version; reads the attributes only, so the CLI calls it before building."""
+    import h5py
+
+    from coupler.scene import VERSION
+
+    with h5py.File(path, "r") as f:
+        head = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    if head.get("scene_sha256") != scene.hash:
+        diff = scene_differences(json.loads(head["scene"]), scene.to_dict()) if "scene" in head else []
+        what = f": {'; '.join(diff)}" if diff else ""
+        raise SceneError("--restart", str(directory),
+                         f"the scene (and --set overrides) that wrote the checkpoint; this one differs{what}. A "
+                         "restart continues that scene (it cannot run longer: start a new run for that)")
+    if head.get("wavecouple_version", VERSION) != VERSION:
+        raise SceneError("--restart", str(directory), f"checkpoints of this version: they were written by wavecouple "
+                                                      f"{head['wavecouple_version']}, this is {VERSION}")
 
 
 def attach_checkpoints(sim, scene, out: Path, role: str, files: list, extra: dict | None = None):
@@ -114,6 +217,7 @@ def attach_checkpoints(sim, scene, out: Path, role: str, files: list, extra: dic
     interval = scene.run.checkpoint_interval
     if interval is None:
         return None
-    cp = Checkpointer(out, role, sim, files, scene, extra)
+    roles = ("farfield", "sph") if role in ("farfield", "sph") else (role,)
+    cp = Checkpointer(out, role, sim, files, scene, extra, roles)
     sim.callbacks.append((TimeInterval(interval), cp))
     return cp

@@ -31,6 +31,9 @@ DIAG_SERIES = ("fluid_mass", "total_mass", "converted_mass", "kinetic_energy", "
 class SPHDriver(ModelDriver):
     """Adapts an :class:`sph.model.SPHModel` (plus an optional far field it drives) to the loop."""
 
+    # the throughput counts this process's steps (a restart's came back as the whole run's)
+    __checkpoint_exclude__ = ("particle_steps",)
+
     def __init__(self, model):
         super().__init__(model)
         self.particle_steps = 0

@@ -21,6 +21,12 @@ class H5PartWriter:
         self.n = 0
         if H5PartWriter.registry is not None:
             H5PartWriter.registry.append(self)
+        if H5PartWriter.resume and not self.path.exists():
+            from coupler.schema import SceneError
+
+            raise SceneError("--restart", str(self.path.parent), f"a run folder that still holds {self.path.name}: "
+                             "the checkpoint counts its records, and a new file would start with that many "
+                             "empty ones; copy it back from the run")
         if H5PartWriter.resume and self.path.exists():
             with h5py.File(self.path, "r") as f:
                 self.n = 1 + max((int(k.split("#")[1]) for k in f if k.startswith("Step#")), default=-1)
@@ -38,9 +44,12 @@ class H5PartWriter:
                     del f[k]
 
     def write(self, time: float, pos: np.ndarray, vel: np.ndarray, rho, p, idp, ptype) -> None:
+        from coupler.output.space import ensure_space
+
         pos = np.asarray(pos, float)
         vel = np.asarray(vel, float)
         zeros = np.zeros(len(pos))
+        ensure_space(self.path.parent, 2 * 10 * 8 * len(pos), f"snapshot {self.n} of {self.path.name}")
         with h5py.File(self.path, "a", locking=False) as f:
             g = f.create_group(f"Step#{self.n}")
             g.attrs["TimeValue"] = float(time)

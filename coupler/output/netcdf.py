@@ -60,6 +60,12 @@ class TimeSeriesFile:
         _OPEN.add(self)
         if TimeSeriesFile.registry is not None:
             TimeSeriesFile.registry.append(self)
+        if TimeSeriesFile.resume and not self.path.exists():
+            from coupler.schema import SceneError
+
+            raise SceneError("--restart", str(self.path.parent), f"a run folder that still holds {self.path.name}: "
+                             "the checkpoint counts its records, and a new file would start with that many "
+                             "empty ones; copy it back from the run")
         if TimeSeriesFile.resume and self.path.exists():
             # records written before the checkpoint is loaded go after the existing ones; the
             # checkpoint then sets ``n`` and :meth:`truncate` drops every later record
@@ -117,6 +123,10 @@ class TimeSeriesFile:
         self._last_flush = _time.perf_counter()
         if not self._pending:
             return
+        from coupler.output.space import ensure_space
+
+        need = sum(np.asarray(v).nbytes + 8 for _, vals in self._pending for v in vals.values() if v is not None)
+        ensure_space(self.path.parent, 2 * need, f"{len(self._pending)} records of {self.path.name}")
         pending, self._pending = self._pending, []
         first = self.n - len(pending)
         with h5netcdf.File(self.path, "a", locking=False) as f:

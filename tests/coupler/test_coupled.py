@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -260,6 +261,10 @@ def test_inprocess_restart_reproduces_the_uninterrupted_run(tmp_path, capsys):
             xr.open_dataset(part / "sph_gauges.nc", engine="h5netcdf") as g:   # on the gauges' schedule
         np.testing.assert_array_equal(ds["time"].values, g["time"].values)
         assert ds["id"].values.tolist() == [0, 6580] and np.isfinite(ds["x"].values).all()
+    # the throughput counts the continued steps only (the whole run's came back from the checkpoint)
+    info = json.loads((part / "run_info.json").read_text())
+    rate = info["particles"] * info["steps"] / info["wall_time_s"]
+    assert info["particle_steps_per_s"] == pytest.approx(rate, rel=0.02)
 
 
 def test_restart_of_an_sph_that_waited_reproduces_the_uninterrupted_run(tmp_path, capsys):
@@ -280,14 +285,37 @@ def test_restart_of_an_sph_that_waited_reproduces_the_uninterrupted_run(tmp_path
 
 @pytest.mark.mpi
 def test_mpi_restart_reproduces_the_uninterrupted_run(tmp_path):
-    ck = ["--set", "coupling.transport=mpi", "--set", "run.checkpoint_interval=0.1"] + QUICK + TRACKED
+    """A window of 2 frames (of the job's 6): the far field reaches each checkpoint time up
+    to two frames ahead of the SPH, so its saved credit lags the SPH's checkpoint. That made
+    every real MPI restart wait for ever (a credit the SPH never gives); now the restored
+    credit starts at the checkpoint's frame."""
+    ck = ["--set", "coupling.transport=mpi", "--set", "run.checkpoint_interval=0.1",
+          "--set", "coupling.window=2"] + QUICK + TRACKED
     full = tmp_path / "full"
     r = run_mpi(["--out", str(full)] + ck)
     assert r.returncode == 0, r.stderr[-3000:]
     part = _stopped_copy(full, tmp_path / "part", "0.2")
-    r = run_mpi(["--restart", str(part)] + ck)
+    r = run_mpi(["--restart", str(part)] + ck, timeout=120)
     assert r.returncode == 0, r.stderr[-3000:]
     _compare_dirs(full, part, WITH_TRACKS)
+
+
+def test_an_mpi_scene_restarted_on_one_rank_uses_or_names_its_checkpoints(tmp_path, capsys):
+    """The one-rank fallback used to drop --restart: it ran from t = 0 over the folder."""
+    ck = ["--set", "coupling.transport=mpi", "--set", "run.checkpoint_interval=0.1"] + QUICK
+    fb = tmp_path / "fb"
+    assert main(["run", str(SCENE), "--out", str(fb)] + ck) == 0      # fallback: in-process checkpoints
+    part = _stopped_copy(fb, tmp_path / "fb_part", "0.2")
+    capsys.readouterr()
+    assert main(["run", str(SCENE), "--restart", str(part)] + ck) == 0
+    assert "restarted from the checkpoint at t = 0.1" in capsys.readouterr().err
+    _compare_dirs(fb, part, ("sph_gauges.nc", "gauges.nc"))
+    mpi_like = tmp_path / "mpi_like"
+    mpi_like.mkdir()
+    for role in ("farfield", "sph"):
+        shutil.copy(next(part.glob("checkpoint_inprocess_*.h5")), mpi_like / f"checkpoint_{role}_0.100000000.h5")
+    assert main(["run", str(SCENE), "--restart", str(mpi_like)] + ck) == 2
+    assert "the folder's checkpoints are an MPI job's: restart it under `mpiexec -n 2`" in capsys.readouterr().err
 
 
 @pytest.mark.mpi

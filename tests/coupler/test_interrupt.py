@@ -92,11 +92,12 @@ def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
 def test_stop_errors_name_the_real_classes():
     """The CLI recognises stops by class name (no numba import); a renamed class must fail here."""
     from coupler.exit_codes import STOP_ERRORS, stopped
+    from coupler.output.space import DiskFullError
     from coupler.transport import CouplingError
     from potential_flow.errors import InstabilityError
     from sph.guards import GuardError
 
-    classes = (InstabilityError, GuardError, CouplingError)
+    classes = (InstabilityError, GuardError, CouplingError, DiskFullError)
     assert {c.__name__ for c in classes} == STOP_ERRORS
     assert stopped(InstabilityError("x", time=1.0)) and stopped(CouplingError("x"))
     assert stopped(GuardError(10, 1.0, "a particle left the domain"))

@@ -67,3 +67,145 @@ def test_pruning_keeps_the_newest_checkpoints_by_time(tmp_path):
     prune_checkpoints(tmp_path, "sph", keep=2)
     assert sorted(p.name for p in tmp_path.glob("checkpoint_*.h5")) == [
         "checkpoint_farfield_5.000000000.h5", "checkpoint_sph_100.000000000.h5", "checkpoint_sph_95.000000000.h5"]
+
+
+def _full_run(tmp_path, extra=()):
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    full = tmp_path / "full"
+    assert main(["run", str(scene), "--out", str(full), "--quiet", *extra]) == 0
+    return scene, full
+
+
+def test_no_checkpoint_at_the_start(tmp_path):
+    """A checkpoint at t = 0 would only run the scene again (and it is a large SPH run's
+    biggest write): the first is at one interval."""
+    _, full = _full_run(tmp_path)
+    assert sorted(p.name for p in full.glob("checkpoint_*.h5")) == [
+        "checkpoint_inprocess_2.000000000.h5", "checkpoint_inprocess_3.000000000.h5"]
+
+
+def test_a_truncated_newest_checkpoint_falls_back_to_the_one_before(tmp_path, capsys):
+    scene, full = _full_run(tmp_path)
+    part = tmp_path / "part"
+    shutil.copytree(full, part)
+    newest = part / "checkpoint_inprocess_3.000000000.h5"
+    newest.write_bytes(newest.read_bytes()[:1000])
+    assert main(["run", str(scene), "--restart", str(part), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "checkpoint checkpoint_inprocess_3.000000000.h5 cannot be read (truncated or corrupt); trying" in err
+    assert "restarted from the checkpoint at t = 2" in err
+    with xr.open_dataset(full / "gauges.nc", engine="h5netcdf") as a, \
+            xr.open_dataset(part / "gauges.nc", engine="h5netcdf") as b:
+        np.testing.assert_allclose(b["eta"].values, a["eta"].values, rtol=0, atol=1e-10)
+
+
+def test_a_refused_restart_names_what_differs(tmp_path, capsys):
+    scene, full = _full_run(tmp_path)
+    capsys.readouterr()
+    assert main(["run", str(scene), "--restart", str(full), "--quiet", "--set", "run.duration=6",
+                 "--set", "gauges.x=[6.0,9.0]"]) == 2
+    err = capsys.readouterr().err
+    assert "this one differs: gauges.x: [6.0, 8.0] -> [6.0, 9.0]; run.duration: 3.0 -> 6.0" in err
+    assert "it cannot run longer" in err and err.count("\n") == 1   # refused before the plan and the build
+
+
+def test_a_checkpoint_of_another_version_is_refused(tmp_path, capsys, monkeypatch):
+    import coupler.scene
+
+    scene, full = _full_run(tmp_path)
+    monkeypatch.setattr(coupler.scene, "VERSION", "9.9.9")
+    assert main(["run", str(scene), "--restart", str(full), "--quiet"]) == 2
+    assert "written by wavecouple 0.1.0, this is 9.9.9" in capsys.readouterr().err.replace("0.1.0", "0.1.0")
+
+
+def test_a_missing_output_file_refuses_the_restart(tmp_path, capsys):
+    """Recreated, it started with the checkpoint's record count of empty (NaN, t = 0) records."""
+    scene, full = _full_run(tmp_path)
+    (full / "gauges.nc").unlink()
+    assert main(["run", str(scene), "--restart", str(full), "--quiet"]) == 2
+    assert "a run folder that still holds gauges.nc" in capsys.readouterr().err
+    assert not (full / "gauges.nc").exists()
+
+
+def test_a_checkpoint_that_cannot_be_written_is_skipped_and_the_run_goes_on(tmp_path, capsys, monkeypatch):
+    import coupler.restart
+
+    calls = []
+
+    def full_disk(path, objects, attrs):
+        calls.append(path)
+        path.with_suffix(".tmp").write_bytes(b"partial")
+        if len(calls) == 1:
+            raise OSError(28, "No space left on device")
+        return real(path, objects, attrs)
+
+    real = coupler.restart.write_checkpoint
+    monkeypatch.setattr(coupler.restart, "write_checkpoint", full_disk)
+    scene, full = _full_run(tmp_path)
+    err = capsys.readouterr().err
+    assert "could not write checkpoint checkpoint_inprocess_1.000000000.h5 ([Errno 28] No space left on device); " \
+           "the run goes on without it and there is no older one" in err
+    assert not list(full.glob("*.tmp")) and (full / "checkpoint_inprocess_3.000000000.h5").exists()
+
+
+def test_mpi_pruning_keeps_every_time_the_other_role_may_still_reach(tmp_path, monkeypatch):
+    """The far field runs ahead: keeping its own two newest (1.5, 2.0) deleted 0.5 and 1.0,
+    the only times the SPH had, and the job could not be restarted."""
+    from coupler.restart import common_checkpoint_time, prune_checkpoints
+
+    def touch(role, t):
+        (tmp_path / f"checkpoint_{role}_{t:.9f}.h5").write_bytes(b"")
+
+    for t in (0.5, 1.0, 1.5, 2.0):
+        touch("farfield", t)
+        prune_checkpoints(tmp_path, "farfield", keep=2, roles=("farfield", "sph"))
+    assert len(list(tmp_path.glob("checkpoint_farfield_*"))) == 4   # no common time yet
+    for t in (0.5, 1.0, 1.5):
+        touch("sph", t)
+        prune_checkpoints(tmp_path, "sph", keep=2, roles=("farfield", "sph"))
+    touch("farfield", 2.5)
+    prune_checkpoints(tmp_path, "farfield", keep=2, roles=("farfield", "sph"))
+    names = sorted(p.name for p in tmp_path.glob("checkpoint_*.h5"))
+    assert names == [f"checkpoint_farfield_{t:.9f}.h5" for t in (1.0, 1.5, 2.0, 2.5)] + \
+        [f"checkpoint_sph_{t:.9f}.h5" for t in (1.0, 1.5)]
+    monkeypatch.setattr("coupler.restart._readable", lambda p: True)   # empty stand-ins
+    assert common_checkpoint_time(tmp_path, ("farfield", "sph")) == "1.500000000"
+
+
+def test_checkpoints_off_the_output_grid_get_advice():
+    from coupler.build import schedule_advice
+    from coupler.scene import scene_from_dict
+    import tomllib
+
+    data = tomllib.loads(SCENE)
+    data["run"]["checkpoint_interval"] = 0.25
+    assert any("run.checkpoint_interval = 0.25 s is not a multiple of run.output_interval = 0.1 s"
+               in a for a in schedule_advice(scene_from_dict(data)))
+    data["run"]["checkpoint_interval"] = 0.3
+    assert not any("checkpoint_interval" in a for a in schedule_advice(scene_from_dict(data)))
+
+
+def test_a_full_disk_stops_the_run_cleanly_with_every_file_readable(tmp_path, capsys, monkeypatch):
+    """The free space runs out after 20 flushes: exit 3 with one line, no traceback, and
+    each file holds whole records (HDF5 left NaN records or unreadable files before)."""
+    import coupler.output.space as space
+
+    calls = {"n": 0}
+
+    def shrinking(folder):
+        calls["n"] += 1
+        return 10 ** 12 if calls["n"] <= 20 else 2 ** 20
+    monkeypatch.setattr(space, "free_bytes", shrinking)
+    monkeypatch.setattr("coupler.output.netcdf.FLUSH_SECONDS", 0.0)   # a flush per record
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    out = tmp_path / "full"
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 3
+    err = capsys.readouterr().err
+    assert "MiB free in" in err and "the run stops here" in err and "Traceback" not in err
+    for name in ("gauges.nc", "farfield.nc", "diagnostics.nc"):
+        with xr.open_dataset(out / name, engine="h5netcdf") as ds:
+            assert 1 <= ds.sizes["time"] < 31 and np.isfinite(ds["time"].values).all()
+            if "eta" in ds:
+                assert np.isfinite(ds["eta"].values).all()
