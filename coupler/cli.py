@@ -300,6 +300,24 @@ def _run_mpi(scene, out, progress, args) -> int:
     return run_mpi(scene, out, progress, comm, restart=args.restart)
 
 
+#: the SPH estimate (s) from which a run samples the machine's load first (0.25 s)
+BUSY_CHECK_MIN_WALL_S = 10.0
+
+
+def _busy_machine_advice(scene) -> list[str]:
+    """coupler.cpu's advice for a one-process run with SPH threads on every core while
+    other processes keep a core busy (an MPI job's own far-field rank would count)."""
+    if scene.sph is None or scene.run.threads != 0:
+        return []
+    from coupler.cost import sph_cost
+    from coupler.cpu import busy_cores, oversubscription_advice
+
+    if sph_cost(scene)["wall_s"] < BUSY_CHECK_MIN_WALL_S:
+        return []
+    line = oversubscription_advice(scene.run.threads, busy_cores())
+    return [line] if line else []
+
+
 def _run_scene(scene, out, progress, restart: str | None = None) -> int:
     """Run a single-process scene; print what is built, then the summary line."""
     from coupler.build import advice, build_simulation, plan
@@ -313,7 +331,7 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
         check_checkpoint(checkpoints(out)["inprocess"][key], scene, out)
     for line in plan(scene):
         print(f"wavecouple: {line}", file=sys.stderr)
-    for line in advice(scene):
+    for line in advice(scene) + _busy_machine_advice(scene):
         print(f"wavecouple: advice: {line}", file=sys.stderr)
     with output_files(resume=restart is not None) as files:
         sim, summary = build_simulation(scene, out, progress)
