@@ -197,8 +197,10 @@ def gauge_zone_advice(scene) -> list[str]:
         points.append(("coupling.inlet_x", lay["inlet_x"]))
     for key, x in points:
         if x < gen:
+            what = ("the SPH receives the blend" if key == "coupling.inlet_x"
+                    else "it measures the blend")
             lines.append(f"{key} = {x:g} m lies in the generation zone (0-{gen:.4g} m), where the far field is "
-                         "relaxed toward the target wave: it measures the blend, not the computed wave")
+                         f"relaxed toward the target wave: {what}, not the computed wave")
         elif x > x_abs and lay["absorption"] > 0:
             lines.append(f"{key} = {x:g} m lies in the absorption zone ({x_abs:.4g}-{length:.4g} m), where the "
                          "wave is damped toward still water")

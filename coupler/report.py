@@ -16,7 +16,6 @@ Figures (PNG, in the output folder):
 * ``history.png`` (runs with at least 3 developed periods): per-period amplitude and
   phase error and mean level at each gauge, and the inlet buffer's fill over time
   (``coupler.history``), to show whether a long run's error grows;
-* ``farfield_gauges.png`` for far-field runs.
 The summary table (printed and written as ``summary.json``): amplitude and phase
 error per gauge, drift error, mass change, excluded particles, wall time.
 """
@@ -219,7 +218,12 @@ def _plot_gauges(dirs, out: Path, lines: list) -> None:
         T = wave.period if wave is not None else 1.0
         t = ds["time"].values
         t_end = t[-1]
-        windows = [(min(4 * T, t_end), min(8 * T, t_end)), (max(t_end - 4 * T, 0), t_end)]
+        if t_end >= 8 * T:
+            windows = [(4 * T, 8 * T), (t_end - 4 * T, t_end)]
+            titles = ("early", "late")
+        else:   # a short run: its two halves (the 4-8 T window would be empty)
+            windows = [(0.0, 0.5 * t_end), (0.5 * t_end, t_end)]
+            titles = ("first half", "second half")
         for g in range(ds.sizes["gauge"]):
             for j, (lo, hi) in enumerate(windows):
                 ax = axes[g, j]
@@ -227,7 +231,7 @@ def _plot_gauges(dirs, out: Path, lines: list) -> None:
                 ax.plot(t[m], ds["eta"].values[m, g] / a, label=name)
                 if "eta_target" in ds and name == series[0][0]:
                     ax.plot(t[m], ds["eta_target"].values[m, g] / a, "k:", label="target")
-                ax.set_title(f"x = {float(ds['x'].values[g]):.2f} m, {'early' if j == 0 else 'late'}")
+                ax.set_title(f"x = {float(ds['x'].values[g]):.2f} m, {titles[j]}")
                 ax.set_ylabel("eta / a")
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 1].set_xlabel("t [s]")
