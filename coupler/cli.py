@@ -171,10 +171,15 @@ def cmd_check(args) -> int:
         print(json.dumps(report, indent=2, default=float))
         return 0
     print(f"scene '{scene.name}' is valid (sha256 {scene.hash[:12]})")
+    import dataclasses
+
     for sec, table in report["scene"].items():
         print(f"[{sec}]")
         for k, v in table.items():
             print(f"  {k} = {v!r}")
+        unset = [f.name for f in dataclasses.fields(getattr(scene, sec)) if f.name not in table]
+        if unset:   # None: resolved by a rule (docs/scene_keys.md), results in the lines below
+            print(f"  (not set: {', '.join(unset)})")
     w = report["wave"]
     if w is not None:
         print(f"wave: H = {w['height']:.4g} m, L ~ {w['length']:.4g} m, {100 * w['fraction_of_limit']:.1f} % of "
@@ -191,6 +196,11 @@ def cmd_check(args) -> int:
               f"{f['steps']} steps")
         print(f"  expected wall time ~{f['wall_s']:.1f} s, memory ~{f['memory_mb']:.0f} MB "
               f"(+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
+        if scene.sph is not None and scene.coupling is not None and scene.coupling.transport != "file":
+            from coupler.coupled import exchange_interval
+
+            print(f"  interface frames every {exchange_interval(scene, f['dt']):.4g} s "
+                  f"({'coupling.exchange_interval' if scene.coupling.exchange_interval else 'the far-field step'})")
     if "sph" in report:
         s = report["sph"]
         n = s["particles"]
