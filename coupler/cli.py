@@ -91,13 +91,15 @@ def _fail(message: str, code: int) -> int:
 def _parse(argv):
     """argparse, with one more message: ``--set sph.dp 0.02`` (a space for the '=') left
     '0.02' over, and argparse alone names neither --set nor the KEY=VALUE form."""
+    words = list(sys.argv[1:] if argv is None else argv)
+    for i, word in enumerate(words[:-1]):   # before argparse: it would take the value for the scene
+        if word == "--set" and "=" not in words[i + 1]:
+            key = words[i + 1]
+            value = words[i + 2] if i + 2 < len(words) else "VALUE"
+            raise SceneError("--set", key, f"KEY=VALUE in one word, without spaces: --set {key}={value}")
     parser = _parser()
     args, extra = parser.parse_known_args(argv)
     if extra:
-        loose = [o for o in getattr(args, "overrides", []) if "=" not in o]
-        if loose:
-            raise SceneError("--set", loose[0], f"KEY=VALUE in one word, without spaces (--set "
-                                                f"{loose[0]}={extra[0]}): '{' '.join(extra)}' was left over")
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     return args
 

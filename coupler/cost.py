@@ -199,10 +199,16 @@ def scene_group_velocity(scene) -> float:
 
 
 def run_threads(scene) -> int:
-    """The numba threads a run gets: ``run.threads`` (at most the cores), or every core."""
+    """The numba threads a run gets: ``run.threads``, at most numba's thread count, which is
+    ``NUMBA_NUM_THREADS`` where set, else the cores this process may run on (its affinity
+    mask, as numba counts them), without importing numba."""
     import os
 
-    cores = os.cpu_count() or 1
+    try:
+        cores = int(os.environ["NUMBA_NUM_THREADS"])
+    except (KeyError, ValueError):
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    cores = max(cores, 1)
     return min(scene.run.threads, cores) if scene.run.threads else cores
 
 

@@ -337,9 +337,9 @@ def write_drift_file(scene, out: Path) -> None:
         t_dev += off / group_velocity(wave)
     ramp = t_dev - 0.5 * wave.period
     x_end = sph.tank_length - sph.damping_length
-    drift = measure_drift(out / "particles.h5part", wave, x0=0.0, water_depth=sph.water_depth,
-                          ramp_time=ramp + 2 * wave.period, x_end=x_end)
     interval = sph.output_interval or scene.run.output_interval
+    drift = measure_drift(out / "particles.h5part", wave, x0=0.0, water_depth=sph.water_depth,
+                          ramp_time=ramp + 2 * wave.period, x_end=x_end, interval=interval)
     write_drift(out / "drift.nc", drift, scene.attrs(),
                 note=snapshot_interval_problem(interval, wave.period, scene.run.duration))
 

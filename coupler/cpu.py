@@ -24,7 +24,8 @@ def _cpu_times() -> tuple[int, int] | None:
         return None
     if not fields or fields[0] != "cpu":
         return None
-    values = [int(v) for v in fields[1:]]
+    values = [int(v) for v in fields[1:9]]   # user nice system idle iowait irq softirq steal
+    # (guest and guest_nice, fields 9-10, are already counted in user and nice)
     idle = values[3] + (values[4] if len(values) > 4 else 0)   # idle + iowait
     return sum(values) - idle, sum(values)
 

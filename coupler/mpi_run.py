@@ -46,6 +46,17 @@ def _frames_needed_after(scene) -> int:
     return 3 if scene.sph.time_interpolation == "hermite" else 1
 
 
+def _tell_peer(link, exc: BaseException) -> None:
+    """Send the other rank this rank's failure (the exit code 2 of a refused scene), unless
+    the failure is the other rank's own report."""
+    if isinstance(exc, CouplingError) and exc.from_peer:
+        return
+    if isinstance(exc, SceneError):
+        link.send_error(str(exc), code=EXIT_BAD_INPUT)
+    else:
+        link.send_error(f"{type(exc).__name__}: {exc}" if not isinstance(exc, CouplingError) else str(exc))
+
+
 def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_comm,
                       restart_key: str | None = None) -> dict:
     from coupler.coupled import build_farfield_for_coupling
@@ -55,31 +66,31 @@ def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_co
     from coupler.simulation import Simulation
 
     sender = FrameSender(comm, peer, scene.coupling.window, role="farfield")
-    with output_files(resume=restart_key is not None) as files:
-        model, writers = build_farfield_for_coupling(scene, out)
-    grid = interface_grid_for(scene)
-    interval = exchange_interval(scene, model.dt)
-    doc = handshake_document(scene, grid, 0.0, interval)
-    theirs = sender.exchange_json(doc)
-    if scene.coupling.exchange_interval is None:
-        theirs["interval"] = doc["interval"]  # the far field sets the interval; the SPH side adopts it
-    check_handshake(doc, theirs)
-    sampler = InProcessSource(model, grid, interval)
+    try:   # any failure, from the build on, must reach the SPH rank, or it waits for ever
+        with output_files(resume=restart_key is not None) as files:
+            model, writers = build_farfield_for_coupling(scene, out)
+        grid = interface_grid_for(scene)
+        interval = exchange_interval(scene, model.dt)
+        doc = handshake_document(scene, grid, 0.0, interval)
+        theirs = sender.exchange_json(doc)
+        if scene.coupling.exchange_interval is None:
+            theirs["interval"] = doc["interval"]  # the far field sets the interval; the SPH side adopts it
+        check_handshake(doc, theirs)
+        sampler = InProcessSource(model, grid, interval)
 
-    def send_frame(m):
-        # stamped with its schedule time t0 + n interval, as the in-process source stamps
-        # it, not the model's clock (a sum of steps, off by round-off): frames stamped
-        # 1e-15 s off made the SPH rank's time interpolation differ from an in-process run
-        n = round(sampler.index_of(model.time))
-        sender.send(sampler.frame(sampler.time_of(n)).to_message(), index=n)
+        def send_frame(m):
+            # stamped with its schedule time t0 + n interval, as the in-process source stamps
+            # it, not the model's clock (a sum of steps, off by round-off): frames stamped
+            # 1e-15 s off made the SPH rank's time interpolation differ from an in-process run
+            n = round(sampler.index_of(model.time))
+            sender.send(sampler.frame(sampler.time_of(n)).to_message(), index=n)
 
-    driver = FarfieldDriver(model)
-    stop = scene.run.duration + _frames_needed_after(scene) * interval
-    sim = Simulation(driver, stop, writers=writers, callbacks=[(TimeInterval(interval), send_frame)],
-                     progress=False, label="far field")
-    state = {"sender": sender}
-    attach_checkpoints(sim, scene, out, "farfield", files, state)
-    try:   # a failed restore must reach the SPH rank too, or it waits for frames for ever
+        driver = FarfieldDriver(model)
+        stop = scene.run.duration + _frames_needed_after(scene) * interval
+        sim = Simulation(driver, stop, writers=writers, callbacks=[(TimeInterval(interval), send_frame)],
+                         progress=False, label="far field")
+        state = {"sender": sender}
+        attach_checkpoints(sim, scene, out, "farfield", files, state)
         if restart_key is not None:
             restore(out, "farfield", restart_key, sim, files, scene, state)
             # the sender's credit as the far field reached the checkpoint time, up to a window
@@ -89,10 +100,7 @@ def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_co
             sender.acked = max(sender.acked, round(sampler.index_of(model.time)))
         sim.run()
     except BaseException as exc:
-        if isinstance(exc, SceneError):
-            sender.send_error(str(exc), code=EXIT_BAD_INPUT)
-        else:
-            sender.send_error(f"{type(exc).__name__}: {exc}")
+        _tell_peer(sender, exc)
         sender.close()
         raise
     sender.finish()
@@ -109,26 +117,23 @@ def run_sph_rank(scene, out: Path, progress: bool, comm, peer: int, role_comm,
     grid = interface_grid_for(scene)
     length = _F.message_size(grid.x.size, grid.z.size)
     receiver = FrameReceiver(comm, peer, length, role="sph")
-    expected = scene.coupling.exchange_interval if scene.coupling.exchange_interval is not None else float("nan")
-    doc = handshake_document(scene, grid, 0.0, expected)
-    theirs = receiver.exchange_json(doc)
-    if scene.coupling.exchange_interval is None:
-        doc["interval"] = theirs["interval"]
-    check_handshake(doc, theirs)
-    source = MPISource(receiver, grid, doc["interval"], t0=doc["start_time"])
-    try:   # a failure while building (a refused sph.track_ids) must reach the far-field rank too
+    try:   # any failure, from the handshake on, must reach the far-field rank too
+        expected = scene.coupling.exchange_interval if scene.coupling.exchange_interval is not None else float("nan")
+        doc = handshake_document(scene, grid, 0.0, expected)
+        theirs = receiver.exchange_json(doc)
+        if scene.coupling.exchange_interval is None:
+            doc["interval"] = theirs["interval"]
+        check_handshake(doc, theirs)
+        source = MPISource(receiver, grid, doc["interval"], t0=doc["start_time"])
         with output_files(resume=restart_key is not None) as files:
             sim, summary = build_sph_simulation(scene, out, progress, source=source)
         attach_checkpoints(sim, scene, out, "sph", files)
         if restart_key is not None:
             restore(out, "sph", restart_key, sim, files, scene)
         sim.run()
-        receiver.finish()
+        receiver.finish(index_of=source.index_of)
     except BaseException as exc:
-        if isinstance(exc, SceneError):
-            receiver.send_error(str(exc), code=EXIT_BAD_INPUT)
-        elif not isinstance(exc, CouplingError):
-            receiver.send_error(f"{type(exc).__name__}: {exc}")
+        _tell_peer(receiver, exc)
         raise
     finally:
         receiver.close()
@@ -151,7 +156,7 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
 
         out = Path(restart)
         try:   # the same files on both ranks: both refuse alike, before building
-            restart_key = common_checkpoint_time(out, ("farfield", "sph"))
+            restart_key = common_checkpoint_time(out, ("farfield", "sph"), report=rank == 0)
             for role in ("farfield", "sph"):
                 check_checkpoint(checkpoints(out)[role][restart_key], scene, out)
         except SceneError as exc:

@@ -33,6 +33,10 @@ from coupler.output.h5part import H5PartWriter
 from coupler.output.netcdf import TimeSeriesFile, flush_all
 from coupler.schema import SceneError
 
+#: bumped when the state or an output layout changes within a version: 2 since session 19
+#: (kinematics.nc's u, w on (time, z, x); checkpoints that carry the version and the scene)
+CHECKPOINT_FORMAT = 2
+
 _NAME = re.compile(r"checkpoint_(?P<role>\w+?)_(?P<time>[0-9.]+)\.h5$")
 
 
@@ -84,9 +88,12 @@ class Checkpointer:
                 write_checkpoint(path, _state(self.sim, self.files, self.extra),
                                  {"time": model.time, "iteration": model.iteration, "scene_sha256": self.scene.hash,
                                   "role": self.role, "wavecouple_version": VERSION,
+                                  "checkpoint_format": CHECKPOINT_FORMAT,
                                   "scene": json.dumps(self.scene.to_dict(), sort_keys=True)})
             except (OSError, RuntimeError, DiskFullError) as exc:   # h5py reports a full disk as either
                 path.with_suffix(".tmp").unlink(missing_ok=True)
+                if type(exc) is RuntimeError and "errno" not in str(exc).lower():
+                    raise   # not a write failure (h5py's carry an errno): a defect to see
                 older = sorted(checkpoints(self.directory).get(self.role, {}), key=float)
                 kept = f"the one at t = {float(older[-1]):g} s is intact" if older else "there is no older one"
                 print(f"wavecouple: could not write checkpoint {path.name} ({exc}); the run goes on without it "
@@ -129,9 +136,9 @@ _HOW = {("farfield", "sph"): "an MPI job's: restart it under `mpiexec -n 2` with
         ("inprocess",): "a one-process run's: restart it without mpiexec (coupling.transport not 'mpi')"}
 
 
-def common_checkpoint_time(directory: Path, roles: tuple[str, ...]) -> str:
+def common_checkpoint_time(directory: Path, roles: tuple[str, ...], report: bool = True) -> str:
     """The newest time at which every role has a checkpoint that opens; an unreadable
-    newer one (a truncated file) is named and passed over."""
+    newer one (a truncated file) is passed over, and named when ``report`` (one MPI rank)."""
     found = checkpoints(directory)
     missing = [r for r in roles if r not in found]
     if missing:
@@ -150,8 +157,9 @@ def common_checkpoint_time(directory: Path, roles: tuple[str, ...]) -> str:
         bad = [found[r][t].name for r in roles if not _readable(found[r][t])]
         if not bad:
             return t
-        print(f"wavecouple: checkpoint {', '.join(bad)} cannot be read (truncated or corrupt); trying the one "
-              "before", file=sys.stderr)
+        if report:
+            print(f"wavecouple: checkpoint {', '.join(bad)} cannot be read (truncated or corrupt); trying the "
+                  "one before", file=sys.stderr)
     raise SceneError("--restart", str(directory), "a folder with a readable checkpoint; every one is truncated or "
                                                   "corrupt")
 
@@ -205,6 +213,10 @@ def check_checkpoint(path: Path, scene, directory: Path) -> None:
         raise SceneError("--restart", str(directory),
                          f"the scene (and --set overrides) that wrote the checkpoint; this one differs{what}. A "
                          "restart continues that scene (it cannot run longer: start a new run for that)")
+    fmt = int(head.get("checkpoint_format", 1))
+    if fmt != CHECKPOINT_FORMAT:
+        raise SceneError("--restart", str(directory), f"checkpoints of format {CHECKPOINT_FORMAT}: these have format "
+                                                      f"{fmt}, written by another wavecouple (restart with that one)")
     if head.get("wavecouple_version", VERSION) != VERSION:
         raise SceneError("--restart", str(directory), f"checkpoints of this version: they were written by wavecouple "
                                                       f"{head['wavecouple_version']}, this is {VERSION}")

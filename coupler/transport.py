@@ -13,11 +13,16 @@ blocking ``Recv`` in MPICH busy-polls a whole core, which on a 2-core machine sl
 the SPH kernels about 3x). Control messages share the same polling: ``ERROR``
 (a rank failed; payload names rank, role and error) and ``DONE``.
 
-Closing: the far field sends ``DONE`` after its last frame and then waits for the SPH
-rank's own ``DONE`` (sent when its run has ended well) or its ``ERROR``. Without that
-wait a short job whose frames all fit in MPI's eager buffers let the far field exit 0
-while the SPH rank had failed, and the SPH rank's error message, never received, held
-its MPI_Finalize until the launcher killed it.
+Closing: the far field sends ``DONE`` with the time of its last frame, then waits for
+its sends to complete and for the SPH rank's own ``DONE`` (sent when its run has ended
+well) or its ``ERROR``. The SPH rank, done, first receives (and acknowledges) the frames
+still on their way up to that time: a frame above MPI's eager limit (8-16 KB with the
+mpich wheel, 22 KB at ``coupling.interface_dx = 0.01``) completes its send only when it
+is received. Without the wait a short job whose frames all fit in MPI's eager buffers
+let the far field exit 0 while the SPH rank had failed, and the SPH rank's error
+message, never received, held its MPI_Finalize until the launcher killed it. A DONE
+seen before the last frames (a large frame still in transit) is not taken for the end
+of the frames: the SPH stops waiting only past the DONE's last frame time.
 """
 from __future__ import annotations
 
@@ -40,11 +45,13 @@ POLL_SLEEP_MAX = 5e-3
 class CouplingError(RuntimeError):
     """The coupled job cannot go on: handshake mismatch, or the other rank failed.
     ``code``: the exit code for this rank (the failed peer's, when it sent one: a peer
-    that refused the scene's input makes the whole job exit 2)."""
+    that refused the scene's input makes the whole job exit 2). ``from_peer``: raised
+    because the peer reported its failure (nothing to tell it back)."""
 
-    def __init__(self, message: str, code: int | None = None):
+    def __init__(self, message: str, code: int | None = None, from_peer: bool = False):
         super().__init__(message)
         self.code = code
+        self.from_peer = from_peer
 
 
 @dataclass
@@ -100,7 +107,8 @@ class Peer:
             buf = bytearray(n)
             self.comm.Recv([buf, MPI.BYTE], source=self.peer, tag=TAG_ERROR)
             info = json.loads(buf.decode())
-            raise CouplingError(f"rank {info['rank']} ({info['role']}) failed: {info['error']}", info.get("code"))
+            raise CouplingError(f"rank {info['rank']} ({info['role']}) failed: {info['error']}", info.get("code"),
+                                from_peer=True)
 
     def send_error(self, message: str, code: int | None = None) -> None:
         """Tell the peer that this rank failed (non-blocking; waits at most 2 s for delivery);
@@ -151,12 +159,13 @@ def check_handshake(mine: dict, theirs: dict) -> None:
 class FrameSender(Peer):
     """Far-field side: non-blocking sends, at most ``window`` unacknowledged frames."""
 
-    __checkpoint_exclude__ = ("pending", "_ack_req", "_ack", "comm", "MPI", "stats")
+    __checkpoint_exclude__ = ("pending", "_ack_req", "_ack", "comm", "MPI", "stats", "peer_done")
 
     def __init__(self, comm, peer_rank: int, window: int, role: str = "farfield"):
         super().__init__(comm, peer_rank, role)
         self.window = window
         self.sent = 0
+        self.last_time = float("nan")   # time stamp (element 0) of the newest frame sent
         self.acked = -1   # index of the newest frame the SPH side acknowledged
         self.pending: list = []   # (request, buffer) kept alive until complete
         self._ack = np.zeros(1, np.int64)
@@ -186,6 +195,7 @@ class FrameSender(Peer):
         buf = np.ascontiguousarray(buf, np.float64)
         req = self.comm.Isend([buf, MPI.DOUBLE], dest=self.peer, tag=TAG_FRAME)
         self.pending.append((req, buf))
+        self.last_time = float(buf[0])
         self.sent += 1
         self.bytes_sent += buf.nbytes
 
@@ -194,14 +204,14 @@ class FrameSender(Peer):
         DONE: it may still run for up to ``window`` frames, and it may fail in that time
         (its ERROR then raises a CouplingError here)."""
         MPI = self.MPI
-        done = np.zeros(1, np.int64)
-        req = self.comm.Isend([done, MPI.INT64_T], dest=self.peer, tag=TAG_DONE)
+        done = np.array([self.last_time], np.float64)
+        req = self.comm.Isend([done, MPI.DOUBLE], dest=self.peer, tag=TAG_DONE)
         self.pending.append((req, done))
 
         def closed() -> bool:
             self._poll_acks()
             if not self.peer_done and self.comm.Iprobe(source=self.peer, tag=TAG_DONE):
-                self.comm.Recv([np.zeros(1, np.int64), MPI.INT64_T], source=self.peer, tag=TAG_DONE)
+                self.comm.Recv([np.zeros(1, np.float64), MPI.DOUBLE], source=self.peer, tag=TAG_DONE)
                 self.peer_done = True
             return self.peer_done and not self.pending
 
@@ -222,12 +232,14 @@ class FrameSender(Peer):
 class FrameReceiver(Peer):
     """SPH side: receives frames into a buffer on demand, acknowledging consumption."""
 
-    __checkpoint_exclude__ = ("_req", "_buf", "comm", "MPI", "stats")
+    __checkpoint_exclude__ = ("_req", "_buf", "comm", "MPI", "stats", "peer_done", "last_time")
 
     def __init__(self, comm, peer_rank: int, length: int, role: str = "sph"):
         super().__init__(comm, peer_rank, role)
         self.length = length
         self.received = 0
+        self.newest_time = float("-inf")   # time stamp of the newest frame received
+        self.last_time = None              # the far field's last frame time, from its DONE
         self._buf = np.empty(length, np.float64)
         self._req = None
         self.bytes_received = 0
@@ -241,10 +253,18 @@ class FrameReceiver(Peer):
             self._req = None
             self.received += 1
             self.bytes_received += self._buf.nbytes
+            self.newest_time = max(self.newest_time, float(self._buf[0]))
             return self._buf.copy()
-        if self.comm.Iprobe(source=self.peer, tag=TAG_DONE):
+        if self.last_time is None and self.comm.Iprobe(source=self.peer, tag=TAG_DONE):
+            done = np.zeros(1, np.float64)
+            self.comm.Recv([done, MPI.DOUBLE], source=self.peer, tag=TAG_DONE)
+            self.last_time = float(done[0])
             self.peer_done = True
         return None
+
+    def frames_ended(self) -> bool:
+        """The far field said DONE and every frame up to its last one has arrived."""
+        return self.last_time is not None and not self.newest_time < self.last_time
 
     def wait(self, timeout: float | None = None) -> np.ndarray:
         """The next frame; waits by polling with sleeps; raises if the peer is done or failed."""
@@ -255,7 +275,7 @@ class FrameReceiver(Peer):
             if f is not None:
                 out.append(f)
                 return True
-            if self.peer_done:
+            if self.frames_ended():
                 raise CouplingError("the far-field rank finished before sending the frame the SPH rank needs")
             return False
 
@@ -268,10 +288,23 @@ class FrameReceiver(Peer):
         buf = np.array([index], np.int64)
         self.comm.Isend([buf, MPI.INT64_T], dest=self.peer, tag=TAG_ACK).Wait()
 
-    def finish(self) -> None:
-        """Tell the far-field rank that this rank's run has ended well (it waits for this)."""
+    def finish(self, index_of=None, timeout: float | None = 600.0) -> None:
+        """Receive the frames still on their way (acknowledged by ``index_of(t)``, the frame
+        number of time t, so that a far field still short of credit can send its last ones),
+        then tell the far-field rank that this rank's run has ended well (it waits for this)."""
         MPI = self.MPI
-        req = self.comm.Isend([np.zeros(1, np.int64), MPI.INT64_T], dest=self.peer, tag=TAG_DONE)
+
+        def drained() -> bool:
+            while True:
+                f = self.poll()
+                if f is None:
+                    break
+                if index_of is not None:
+                    self.ack(round(index_of(f[0])))
+            return self.frames_ended()
+
+        _sleep_poll(drained, self.stats, self.check_error, timeout, "the far field's last frames")
+        req = self.comm.Isend([np.zeros(1, np.float64), MPI.DOUBLE], dest=self.peer, tag=TAG_DONE)
         _sleep_poll(req.Test, self.stats, self.check_error, 60.0, "the far-field rank to take the DONE")
 
     def close(self) -> None:

@@ -46,7 +46,8 @@ class TimeSeriesFile:
     variable (a file whose ``x`` is not the table's coordinate x).
     """
 
-    __checkpoint_exclude__ = ("_pending", "_last_flush")
+    __checkpoint_exclude__ = ("_pending", "_last_flush", "_disk_full")
+    _disk_full = False            # set once a flush found too little free space
     registry: list | None = None  # when set, every new file appends itself (checkpoints find them)
     resume: bool = False          # when set, files are reopened instead of created (restart)
 
@@ -71,6 +72,14 @@ class TimeSeriesFile:
             # checkpoint then sets ``n`` and :meth:`truncate` drops every later record
             with h5netcdf.File(self.path, "r") as f:
                 self.n = f.dimensions["time"].size
+                for name, dims in self.series.items():
+                    if name in f.variables and tuple(f[name].dimensions) != ("time", *dims):
+                        from coupler.schema import SceneError
+
+                        raise SceneError("--restart", str(self.path.parent), f"output files in this version's "
+                                         f"layout: {self.path.name} has {name}{tuple(f[name].dimensions)}, this "
+                                         f"version writes {name}{('time', *dims)} (restart with the version that "
+                                         "wrote it)")
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with h5netcdf.File(self.path, "w") as f:
@@ -121,12 +130,19 @@ class TimeSeriesFile:
         HDF5's file lock: the run is its only writer, and a user reading the file while the
         run goes on (xarray takes a lock) must not make the run fail."""
         self._last_flush = _time.perf_counter()
-        if not self._pending:
+        if not self._pending or self._disk_full:
             return
-        from coupler.output.space import ensure_space
+        from coupler.output.space import DiskFullError, ensure_space
 
         need = sum(np.asarray(v).nbytes + 8 for _, vals in self._pending for v in vals.values() if v is not None)
-        ensure_space(self.path.parent, 2 * need, f"{len(self._pending)} records of {self.path.name}")
+        try:
+            ensure_space(self.path.parent, 2 * need, f"{len(self._pending)} records of {self.path.name}")
+        except DiskFullError:
+            # the file stays as its last complete write left it: later flushes (the stop's,
+            # the interpreter's exit hook) must not try again and print a second error
+            self._disk_full = True
+            self._pending = []
+            raise
         pending, self._pending = self._pending, []
         first = self.n - len(pending)
         with h5netcdf.File(self.path, "a", locking=False) as f:
@@ -137,6 +153,10 @@ class TimeSeriesFile:
                 if all(r is None for r in rows):
                     continue
                 shape = f[name].shape[1:]
+                for r in rows:   # a 2-D record in another axis order would reshape silently
+                    if r is not None and np.ndim(r) > 1 and np.shape(r) != shape:
+                        raise ValueError(f"{self.path.name}: a {name} record of shape {np.shape(r)} for the "
+                                         f"file's {shape}")
                 block = np.stack([np.full(shape, np.nan) if r is None else r.reshape(shape) for r in rows])
                 f[name][first:self.n, ...] = block
 

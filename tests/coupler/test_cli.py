@@ -417,8 +417,8 @@ def _advises(name, sets, fragment, capsys):
 
 @pytest.mark.parametrize("args, expected", [
     (["--set", "farfield.order", "4"],
-     "option '--set' = 'farfield.order' is not allowed: KEY=VALUE in one word, without spaces "
-     "(--set farfield.order=4): '4' was left over"),
+     "option '--set' = 'farfield.order' is not allowed: KEY=VALUE in one word, without spaces: "
+     "--set farfield.order=4"),
     (["--set", "farfield.Order=4"], "unknown key; did you mean 'farfield.order'?"),
     (["--set", "farfeild.order=4"], "did you mean 'farfield'?"),
     (["--set", "farfield.ny=4"], "scenes are 2D (x, z) in this version"),
@@ -427,6 +427,12 @@ def test_set_mistakes_name_the_fix(tmp_path, capsys, args, expected):
     assert main(["check", str(scene_file(tmp_path))] + args) == 2
     err = capsys.readouterr().err
     assert expected in err and err.count("\n") == 1, err
+
+
+def test_a_spaced_set_before_the_scene_names_its_value(tmp_path, capsys):
+    """With the options first, argparse took the value for the scene file."""
+    assert main(["check", "--set", "farfield.order", "4", str(scene_file(tmp_path))]) == 2
+    assert "--set farfield.order=4" in capsys.readouterr().err
 
 
 def test_set_reads_numbers_that_toml_refuses(tmp_path, capsys):

@@ -82,13 +82,19 @@ def test_sph_wall_estimate_scales_with_run_threads(monkeypatch):
 
     from coupler.cost import sph_cost
 
-    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")   # numba's own thread count, as the run takes it
     base = sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml"))
     one = sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml", ["run.threads=1"]))
     assert base["threads"] == 2 and one["threads"] == 1
     assert one["wall_s"] == pytest.approx(2 * base["wall_s"], rel=1e-12)
     many = sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml", ["run.threads=8"]))
-    assert many["threads"] == 2   # no more threads than cores
+    assert many["threads"] == 2   # no more threads than numba has
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")
+    assert sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml"))["threads"] == 1
+    monkeypatch.delenv("NUMBA_NUM_THREADS")
+    if hasattr(os, "sched_getaffinity"):
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})   # taskset -c 0
+        assert sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml"))["threads"] == 1
 
 
 def test_first_run_compile_time_follows_the_numba_cache(tmp_path, monkeypatch):

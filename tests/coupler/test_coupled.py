@@ -300,6 +300,21 @@ def test_mpi_restart_reproduces_the_uninterrupted_run(tmp_path):
     _compare_dirs(full, part, WITH_TRACKS)
 
 
+@pytest.mark.mpi
+def test_an_mpi_restart_refused_by_the_far_field_build_stops_both_ranks_with_2(tmp_path):
+    """The far field's build refuses a folder missing gauges.nc; that ran before its error
+    reporting, and the SPH rank waited 120 s for the handshake and exited 3."""
+    ck = ["--set", "coupling.transport=mpi", "--set", "run.checkpoint_interval=0.1"] + QUICK
+    full = tmp_path / "full"
+    assert run_mpi(["--out", str(full)] + ck).returncode == 0
+    (full / "gauges.nc").unlink()
+    t0 = time.perf_counter()
+    r = run_mpi(["--restart", str(full)] + ck, timeout=100)
+    assert r.returncode == 2, r.stderr[-3000:]
+    assert time.perf_counter() - t0 < 40
+    assert "a run folder that still holds gauges.nc" in r.stderr and "timed out" not in r.stderr
+
+
 def test_an_mpi_scene_restarted_on_one_rank_uses_or_names_its_checkpoints(tmp_path, capsys):
     """The one-rank fallback used to drop --restart: it ran from t = 0 over the folder."""
     ck = ["--set", "coupling.transport=mpi", "--set", "run.checkpoint_interval=0.1"] + QUICK
@@ -348,6 +363,22 @@ def test_an_sph_rank_failing_as_it_builds_stops_the_far_field_with_its_code(tmp_
     assert "injected by the test" in r.stderr and "BAD TERMINATION" not in r.stdout + r.stderr
     assert time.perf_counter() - t0 < 60
     assert not (tmp_path / "o" / "mpi_farfield.json").exists()   # written only by a rank that ended well
+
+
+@pytest.mark.mpi
+def test_mpi_frames_above_the_eager_limit_end_the_job(tmp_path):
+    """22 KB frames (coupling.interface_dx = 0.01) complete their send only when received:
+    the far field's last frames, which the SPH never needs, used to hold it in its final
+    wait for ever (60 s and exit 3 before the closing handshake). The SPH rank now drains
+    them before its DONE."""
+    out = tmp_path / "big"
+    t0 = time.perf_counter()
+    r = run_mpi(["--out", str(out), "--set", "coupling.transport=mpi", "--set", "coupling.interface_dx=0.01"]
+                + QUICK, timeout=120)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert time.perf_counter() - t0 < 60
+    info = json.loads((out / "mpi_farfield.json").read_text())
+    assert info["bytes_per_frame"] > 16 * 1024
 
 
 @pytest.mark.mpi

@@ -9,16 +9,17 @@ from potential_flow.waves import make_wave
 WAVE = make_wave("stokes2", 0.08, 1.0, period=2.0)
 
 
-def write_paths(path, interval, duration, drift_of_z):
+def write_paths(path, interval, duration, drift_of_z, final=None):
     """Particles on a lattice (x in [-0.3, 2], z in [0.05, 0.95] above the bed) moving on
-    ellipses of the wave's period around a centre that drifts at drift_of_z(z - h)."""
+    ellipses of the wave's period around a centre that drifts at drift_of_z(z - h);
+    ``final``: one more snapshot at that time (a run's last state at run.duration)."""
     xs, zs = np.meshgrid(np.arange(-0.3, 2.0, 0.1), np.arange(0.05, 1.0, 0.1), indexing="ij")
     x0, z0 = xs.ravel(), zs.ravel()
     n = x0.size
     w = H5PartWriter(path)
     ud = drift_of_z(z0 - 1.0)
     om = WAVE.omega
-    for t in np.arange(0.0, duration + 1e-9, interval):
+    for t in list(np.arange(0.0, duration + 1e-9, interval)) + ([final] if final is not None else []):
         x = x0 + ud * t + 0.03 * np.sin(om * t - WAVE.k * x0)
         z = z0 + 0.02 * np.cos(om * t - WAVE.k * x0)
         pos = np.column_stack([x, z])
@@ -122,3 +123,16 @@ def test_report_says_why_the_drift_is_missing(tmp_path):
     write_drift(tmp_path / "drift.nc", d, {}, note=snapshot_interval_problem(1.3, WAVE.period, 15.6))
     lines = make_report([tmp_path], tmp_path / "fig")
     assert any(line.startswith(f"{tmp_path}: no drift: particle snapshots every 1.3 s do not divide") for line in lines)
+
+
+def test_the_final_snapshot_off_the_grid_is_not_t2(tmp_path):
+    """A run writes its last state at run.duration (15.8 s here, off the 0.5 s grid): from
+    there no t2 - n T has a snapshot. With the interval given, t2 is the last snapshot on
+    the grid (15.5 s) and every particle is measured."""
+    path = tmp_path / "p.h5part"
+    write_paths(path, 0.5, 15.5, WAVE.stokes_drift, final=15.8)
+    blind = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=2.0, x_end=10.0)
+    assert np.isnan(depth_averaged_error(blind, "fluid"))
+    d = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=2.0, x_end=10.0, interval=0.5)
+    assert d["t2"] == 15.5 and d["count_fluid"].sum() == 200
+    assert abs(depth_averaged_error(d, "fluid")) < 0.01

@@ -209,3 +209,50 @@ def test_a_full_disk_stops_the_run_cleanly_with_every_file_readable(tmp_path, ca
             assert 1 <= ds.sizes["time"] < 31 and np.isfinite(ds["time"].values).all()
             if "eta" in ds:
                 assert np.isfinite(ds["eta"].values).all()
+
+
+def test_a_full_disk_prints_one_line_and_no_traceback_at_exit(tmp_path):
+    """In a process of its own: the interpreter's exit hook flushes again, and a file that
+    had hit the full disk raised a second time there (a traceback after the one line)."""
+    import subprocess
+    import sys
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    script = ("import sys\nimport coupler.output.space as space\nimport coupler.output.netcdf as nc\n"
+              "n = [0]\n"
+              "def free(folder):\n    n[0] += 1\n    return 10 ** 12 if n[0] <= 20 else 2 ** 20\n"
+              "space.free_bytes = free\nnc.FLUSH_SECONDS = 0.0\n"
+              "from coupler.cli import main\n"
+              f"sys.exit(main(['run', {str(scene)!r}, '--out', {str(tmp_path / 'o')!r}, '--quiet']))\n")
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 3, r.stderr[-2000:]
+    assert "the run stops here" in r.stderr and "Traceback" not in r.stderr and "Exception ignored" not in r.stderr
+
+
+def test_a_checkpoint_or_file_of_the_older_layout_is_refused(tmp_path, capsys):
+    """Session 19 wrote kinematics.nc's u, w as (time, z, x): a resumed old (time, x, z) file
+    took the new records reshaped without an error (u off by 0.07 where |u| <= 0.05)."""
+    import h5py
+
+    data = SCENE + "[kinematics]\nx = [6.0, 7.0, 8.0]\nz = [-0.5, -0.2]\n"
+    scene = tmp_path / "s.toml"
+    scene.write_text(data)
+    full = tmp_path / "full"
+    assert main(["run", str(scene), "--out", str(full), "--quiet"]) == 0
+    old_fmt = tmp_path / "old_fmt"
+    shutil.copytree(full, old_fmt)
+    for p in old_fmt.glob("checkpoint_*.h5"):
+        with h5py.File(p, "a") as f:
+            del f.attrs["checkpoint_format"]
+    capsys.readouterr()
+    assert main(["run", str(scene), "--restart", str(old_fmt), "--quiet"]) == 2
+    assert "checkpoints of format 2: these have format 1" in capsys.readouterr().err
+    old_layout = tmp_path / "old_layout"
+    shutil.copytree(full, old_layout)
+    with xr.open_dataset(full / "kinematics.nc", engine="h5netcdf") as ds:
+        swapped = ds.load().transpose("time", "x", "z")
+    (old_layout / "kinematics.nc").unlink()
+    swapped.to_netcdf(old_layout / "kinematics.nc", engine="h5netcdf")
+    assert main(["run", str(scene), "--restart", str(old_layout), "--quiet"]) == 2
+    assert "kinematics.nc has u('time', 'x', 'z'), this version writes u('time', 'z', 'x')" in capsys.readouterr().err
