@@ -29,10 +29,7 @@ x = [6.0, 8.0]
 
 
 def test_farfield_restart_reproduces_the_uninterrupted_run(tmp_path, capsys):
-    scene = tmp_path / "s.toml"
-    scene.write_text(SCENE)
-    full = tmp_path / "full"
-    assert main(["run", str(scene), "--out", str(full), "--quiet"]) == 0
+    scene, full = _full_run(tmp_path)
     # a run "stopped" after its t = 2 checkpoint: the later checkpoint is gone, records after t = 2 remain
     part = tmp_path / "part"
     shutil.copytree(full, part)
@@ -69,9 +66,9 @@ def test_pruning_keeps_the_newest_checkpoints_by_time(tmp_path):
         "checkpoint_farfield_5.000000000.h5", "checkpoint_sph_100.000000000.h5", "checkpoint_sph_95.000000000.h5"]
 
 
-def _full_run(tmp_path, extra=()):
+def _full_run(tmp_path, extra=(), text=SCENE):
     scene = tmp_path / "s.toml"
-    scene.write_text(SCENE)
+    scene.write_text(text)
     full = tmp_path / "full"
     assert main(["run", str(scene), "--out", str(full), "--quiet", *extra]) == 0
     return scene, full
@@ -235,11 +232,7 @@ def test_a_checkpoint_or_file_of_the_older_layout_is_refused(tmp_path, capsys):
     took the new records reshaped without an error (u off by 0.07 where |u| <= 0.05)."""
     import h5py
 
-    data = SCENE + "[kinematics]\nx = [6.0, 7.0, 8.0]\nz = [-0.5, -0.2]\n"
-    scene = tmp_path / "s.toml"
-    scene.write_text(data)
-    full = tmp_path / "full"
-    assert main(["run", str(scene), "--out", str(full), "--quiet"]) == 0
+    scene, full = _full_run(tmp_path, text=SCENE + "[kinematics]\nx = [6.0, 7.0, 8.0]\nz = [-0.5, -0.2]\n")
     old_fmt = tmp_path / "old_fmt"
     shutil.copytree(full, old_fmt)
     for p in old_fmt.glob("checkpoint_*.h5"):
