@@ -74,15 +74,17 @@ def _read(f, n, names):
 def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_time: float,
                   x_end: float, n_bins: int = 10, interval: float | None = None) -> dict:
     """Binned drift velocities; positions in the SPH frame (bed z = 0, inlet at x0).
-    ``interval``: the snapshot interval; t2 is then the last snapshot on its grid (a run
-    writes its final state at run.duration too, off the grid unless the duration is a
-    multiple of the interval, and t2 - n T measured from there missed every snapshot)."""
+    ``interval``: the snapshot interval; t2 is then the last snapshot on its grid k x
+    interval from t = 0 (``coupler.schedules.TimeInterval``): a run writes its final state
+    at run.duration too, off the grid unless the duration is a multiple of the interval,
+    and t2 - n T measured from there missed every snapshot. (The first snapshot may be off
+    the grid as well: an SPH that waited for the wave starts at 3.25 s.)"""
     steps, times = _snapshots(h5part)
     if len(steps) < 2:
         raise ValueError(f"{h5part}: fewer than two snapshots, no drift")
     T = wave.period
     if interval is not None:
-        k = (times - times[0]) / interval
+        k = times / interval
         on_grid = np.flatnonzero(np.abs(k - np.round(k)) * interval <= ON_TIME_TOLERANCE * T + 1e-9)
         steps, times = steps[:on_grid[-1] + 1], times[:on_grid[-1] + 1]
     t2 = times[-1]

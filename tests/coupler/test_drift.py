@@ -1,4 +1,5 @@
 """coupler.drift against particle paths whose Lagrangian mean velocity is known."""
+import h5py
 import numpy as np
 import pytest
 
@@ -135,4 +136,28 @@ def test_the_final_snapshot_off_the_grid_is_not_t2(tmp_path):
     assert np.isnan(depth_averaged_error(blind, "fluid"))
     d = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=2.0, x_end=10.0, interval=0.5)
     assert d["t2"] == 15.5 and d["count_fluid"].sum() == 200
+    assert abs(depth_averaged_error(d, "fluid")) < 0.01
+
+
+def test_a_first_snapshot_off_the_grid_does_not_move_it(tmp_path):
+    """An SPH that waited for the wave writes its first snapshot at its start (3.25 s), then
+    on the schedule's grid k x 0.5 s from t = 0: the grid is not counted from the start
+    (which left only the first snapshot on it, t2 = 3.25 s, in the main job)."""
+    from coupler.output import H5PartWriter
+
+    src = tmp_path / "p.h5part"
+    write_paths(src, 0.25, 15.5, WAVE.stokes_drift, final=15.8)
+    with h5py.File(src) as f:
+        keep = [k for k in f if k.startswith("Step#") and (f[k].attrs["TimeValue"] == 3.25 or
+                (f[k].attrs["TimeValue"] > 3.25 and f[k].attrs["TimeValue"] % 0.5 < 1e-9)
+                or f[k].attrs["TimeValue"] == 15.8)]
+        steps = sorted(keep, key=lambda k: f[k].attrs["TimeValue"])
+        dst = tmp_path / "q.h5part"
+        w = H5PartWriter(dst)
+        for k in steps:
+            g = f[k]
+            pos = np.column_stack([g["x"][()], g["z"][()]])
+            w.write(float(g.attrs["TimeValue"]), pos, pos * 0, g["rho"][()], g["p"][()], g["id"][()], g["type"][()])
+    d = measure_drift(dst, WAVE, x0=0.0, water_depth=1.0, ramp_time=4.0, x_end=10.0, interval=0.5)
+    assert d["t2"] == 15.5 and d["count_fluid"].sum() > 0
     assert abs(depth_averaged_error(d, "fluid")) < 0.01
