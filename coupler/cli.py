@@ -15,7 +15,8 @@ from pathlib import Path
 
 from coupler.schema import SceneError
 
-from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_STOPPED, handle_sigterm, interruption, stopped
+from coupler.exit_codes import (EXIT_BAD_INPUT, EXIT_STOPPED, handle_signals, interruption, raise_if_signalled,
+                                 stopped)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -110,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     except SceneError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
     if argv is None:    # the console script: SIGTERM stops a run as Ctrl-C does
-        handle_sigterm()
+        handle_signals()
     try:
         if args.command == "check":
             return cmd_check(args)
@@ -123,8 +124,11 @@ def main(argv: list[str] | None = None) -> int:
     except MemoryError as exc:
         return _fail(f"out of memory ({exc or 'an allocation failed'}): the scene needs more than this machine "
                      "can give; `wavecouple check SCENE` prints its memory estimate", EXIT_STOPPED)
-    except KeyboardInterrupt as exc:   # before the time loop (loading, advice, building); the
-        code, what = interruption(exc)  # loop itself reports the time it stopped at
+    except (KeyboardInterrupt, Exception) as exc:   # before the time loop (loading, advice,
+        stop = interruption(exc)   # building); the loop itself reports the time it stopped at
+        if stop is None:
+            raise
+        code, what = stop
         return _fail(f"{what} while starting up, before the time loop", code)
     return EXIT_BAD_INPUT
 
@@ -351,6 +355,7 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
     if restart is not None:
         t = restore(out, "inprocess", key, sim, files, scene)
         print(f"wavecouple: restarted from the checkpoint at t = {t:.6g} s in {out}", file=sys.stderr)
+    raise_if_signalled()   # a signal whose exception the build's C callbacks swallowed
     try:
         sim.run()
     except (KeyboardInterrupt, Exception) as exc:

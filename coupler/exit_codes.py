@@ -24,13 +24,51 @@ class Terminated(KeyboardInterrupt):
     stops the same way: outputs closed and readable, a message, exit 143."""
 
 
+#: the signals this process's handlers have raised, first first. An exception raised by a
+#: signal handler can land inside a C callback, which swallows it (llvmlite's object-cache hook
+#: during numba's compilation: "Exception ignored on calling ctypes callback function") or
+#: turns it into another error (h5py writing an attribute: TypeError); the record keeps the
+#: signal, so the run still stops with its exit code (:func:`raise_if_signalled`,
+#: :func:`interruption`). Found by a SIGTERM 2 s into a run: exit 0, or 1 with a traceback.
+_received: list[int] = []
+
+
 def _raise_terminated(signum, frame):
+    _received.append(signum)
     raise Terminated(f"signal {signum}")
 
 
+def _raise_interrupt(signum, frame):
+    _received.append(signum)
+    signal.default_int_handler(signum, frame)
+
+
 def handle_sigterm() -> None:
-    """Turn SIGTERM into :class:`Terminated` in this process (the CLI calls it; main thread only)."""
+    """Turn SIGTERM into :class:`Terminated` in this process (main thread only)."""
     signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def handle_signals() -> None:
+    """The CLI's handlers: SIGTERM raises :class:`Terminated`, SIGINT KeyboardInterrupt, and
+    both are recorded (:data:`_received`, cleared here)."""
+    _received.clear()
+    handle_sigterm()
+    signal.signal(signal.SIGINT, _raise_interrupt)
+
+
+def signal_received() -> int | None:
+    """The first signal this process's handlers raised, or None."""
+    return _received[0] if _received else None
+
+
+def raise_if_signalled() -> None:
+    """Raise again a signal whose exception a C callback swallowed: the CLI calls it once the
+    build is done, before the time loop."""
+    sig = signal_received()
+    if sig == signal.SIGTERM:
+        raise Terminated(f"signal {sig}")
+    if sig is not None:
+        raise KeyboardInterrupt
 
 
 _DEFERRED = (signal.SIGINT, signal.SIGTERM)
@@ -84,9 +122,14 @@ def interrupted(exc: BaseException | None) -> bool:
 
 
 def interruption(exc: BaseException | None) -> tuple[int, str] | None:
-    """(exit code, what happened) of an interrupted run, or None when ``exc`` is no interrupt."""
+    """(exit code, what happened) of an interrupted run, or None when ``exc`` is no interrupt.
+    Any exception counts as the interrupt once a signal was received: a C callback can turn
+    the handler's exception into another (:data:`_received`)."""
     if not interrupted(exc):
-        return None
+        sig = signal_received()
+        if sig is None or exc is None:
+            return None
+        return (EXIT_TERMINATED, "terminated (SIGTERM)") if sig == signal.SIGTERM else (EXIT_INTERRUPTED, "interrupted")
     if _in_chain(exc, Terminated):
         return EXIT_TERMINATED, "terminated (SIGTERM)"
     return EXIT_INTERRUPTED, "interrupted"

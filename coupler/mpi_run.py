@@ -17,7 +17,7 @@ import traceback
 from pathlib import Path
 
 from coupler.coupled import exchange_interval, interface_grid_for
-from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_STOPPED, interruption, stopped
+from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_STOPPED, interruption, raise_if_signalled, stopped
 from coupler.interface import InterfaceFrame
 from coupler.schema import SceneError
 from coupler.sources import InProcessSource, ReceivedSource
@@ -98,6 +98,7 @@ def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_co
             # to it, so the credit starts there (with the saved one, a far field that was a
             # whole window ahead waited for an acknowledgement the SPH never sends)
             sender.acked = max(sender.acked, round(sampler.index_of(model.time)))
+        raise_if_signalled()   # one that the build's C callbacks swallowed
         sim.run()
     except BaseException as exc:
         _tell_peer(sender, exc)
@@ -130,6 +131,7 @@ def run_sph_rank(scene, out: Path, progress: bool, comm, peer: int, role_comm,
         attach_checkpoints(sim, scene, out, "sph", files)
         if restart_key is not None:
             restore(out, "sph", restart_key, sim, files, scene)
+        raise_if_signalled()   # one that the build's C callbacks swallowed
         sim.run()
         receiver.finish(index_of=source.index_of)
     except BaseException as exc:

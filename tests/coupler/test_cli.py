@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -451,3 +452,45 @@ def test_a_missing_run_section_says_so(tmp_path, capsys):
     assert main(["check", str(p)]) == 2
     err = capsys.readouterr().err
     assert "scene section [run] is missing: every scene needs one (duration, " in err and "None" not in err
+
+
+@pytest.mark.parametrize("sig, code, what", [(15, 143, "terminated (SIGTERM)"), (2, 130, "interrupted")])
+@pytest.mark.parametrize("callback", ["swallows", "converts"])
+def test_a_signal_that_a_c_callback_swallows_or_converts_still_stops_the_run(tmp_path, capsys, monkeypatch,
+                                                                          sig, code, what, callback):
+    """SIGTERM 2 s into a run landed in llvmlite's object-cache callback (numba compiling),
+    which printed "Exception ignored" and went on: the run finished with exit 0; at 2.4 s it
+    landed in h5py writing an attribute, which raised TypeError: exit 1 and a traceback. The
+    handlers record the signal; the run stops before its time loop, with the signal's code."""
+    import signal as _signal
+
+    import coupler.build
+    from coupler import exit_codes
+
+    real_build = coupler.build.build_simulation
+
+    def build(*args, **kw):
+        caught = False
+        try:
+            os.kill(os.getpid(), sig)   # the handler raises here, inside the "C callback"
+            import time
+            time.sleep(1.0)
+        except KeyboardInterrupt:
+            caught = True
+        if caught and callback == "converts":   # raised by C: no __context__ to follow
+            raise TypeError("Operation not defined for data type class")
+        return real_build(*args, **kw)
+
+    monkeypatch.setattr(coupler.build, "build_simulation", build)
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "farfield_stokes2.toml")
+    saved = {s: _signal.getsignal(s) for s in (_signal.SIGINT, _signal.SIGTERM)}
+    exit_codes.handle_signals()
+    try:
+        assert main(["run", scene, "--out", str(tmp_path / "o"), "--quiet", "--set", "run.duration=0.5"]) == code
+    finally:
+        for s, h in saved.items():
+            _signal.signal(s, h)
+        exit_codes._received.clear()
+    err = capsys.readouterr().err
+    assert f"{what} while starting up" in err and "Traceback" not in err
+    assert not (tmp_path / "o" / "run_info.json").exists()
