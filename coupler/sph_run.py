@@ -179,8 +179,8 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
                 "particle_steps_per_s": driver.particle_steps / sim.wall_time if sim.wall_time else None,
                 "excluded": int(model.excluded), "scene_sha256": scene.hash,
                 "threads": _sph_threads()}
-        if waits:   # the checkpointed model carries it through a restart
-            info["sph_start_s"] = float(getattr(model, "start_time", 0.0))
+        # the checkpointed model carries the start through a restart; null: the SPH never started
+        info["sph_start_s"] = None if idle else float(getattr(model, "start_time", None) or 0.0)
         (out / "run_info.json").write_text(json.dumps(info, indent=2))
 
     sim.on_finish.append(finish)
@@ -188,6 +188,8 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
         def wait_for_wave(mm):
             if getattr(model, "start_time", None) is None:   # a fresh start (a restart has it checkpointed)
                 model.time = model.start_time = sph_start_time(scene, kin)
+                if model.time >= scene.run.duration - 1e-9:
+                    return   # the wave never reaches the inlet: the run's end says so
                 if fixed_sph_start(scene) is not None:
                     why = "coupling.sph_start"
                     if scene.coupling.ramp_periods > 0:

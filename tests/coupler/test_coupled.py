@@ -51,6 +51,7 @@ def test_inprocess_run_writes_every_output(inprocess_run):
     info = json.loads((inprocess_run / "run_info.json").read_text())
     # the cost is recorded with the threads it was measured on (the tradeoff table reads it)
     assert info["threads"] == numba.get_num_threads() and info["steps"] > 0
+    assert info["sph_start_s"] == 0.0   # arrival_threshold = 0: from t = 0 (the key was missing)
 
 
 def test_every_variable_and_coordinate_has_units_and_a_long_name(inprocess_run):
@@ -102,9 +103,10 @@ def test_sph_that_the_wave_never_reaches_does_not_run_and_says_so(tmp_path, caps
     out = tmp_path / "never"
     assert main(["run", str(SCENE), "--out", str(out), "--set", "sph.dp=0.05", "--set", "run.duration=4.0",
                  "--set", "coupling.arrival_threshold=0.99", "--quiet"]) == 0
-    assert "did not reach the SPH inlet by t = 4 s" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "did not reach the SPH inlet by t = 4 s" in err and "SPH starts at" not in err
     info = json.loads((out / "run_info.json").read_text())
-    assert info["steps"] == 0 and info["sph_start_s"] == pytest.approx(4.0)
+    assert info["steps"] == 0 and info["sph_start_s"] is None
     assert not (out / "drift.nc").exists() and (out / "farfield.nc").exists()
 
 
