@@ -50,8 +50,6 @@ def plan(scene) -> list[str]:
                 lines.append(f"SPH at rest until the far-field wave reaches the inlet: it starts when |eta| at the "
                              f"interface reaches {100 * arrival_threshold(scene):g} % of H/2{when}; "
                              "coupling.arrival_threshold = 0 starts it at t = 0")
-    if scene.farfield is None and scene.sph is None:
-        lines.append("nothing to run: the scene has neither [farfield] nor [sph]")
     return lines
 
 

@@ -3,7 +3,7 @@
 The only module that reads argv, prints to the terminal and touches
 ``MPI.COMM_WORLD``. Exit codes (``coupler.exit_codes``): 0 success, 2 bad input (scene,
 file, flag), 3 a run that stopped (instability, particle guard, failed rank), 130 Ctrl-C,
-143 SIGTERM.
+143 SIGTERM, 141 a closed output pipe.
 """
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def wave_summary(scene) -> dict | None:
 
 _EXIT_CODES = """exit codes: 0 done; 2 bad input (scene key, file, option), before any work; 3 a run that
 stopped (instability, particle guard, failed MPI rank), outputs so far readable; 130 Ctrl-C;
-143 SIGTERM"""
+143 SIGTERM; 141 the output pipe closed early (| head)"""
 
 _SET_HELP = ("override a scene key with a TOML value (repeatable): farfield.order=4, gauges.x=[1.0,2.5]; "
              "every key: docs/scene_keys.md")
@@ -105,7 +105,28 @@ def _parse(argv):
     return args
 
 
+#: 128 + SIGPIPE: what a shell reports for a tool whose reader closed the pipe
+EXIT_BROKEN_PIPE = 141
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The ``wavecouple`` command; returns its exit code. A reader that closes the pipe early
+    (``wavecouple check SCENE | head -1``) ends it quietly with 141, as SIGPIPE ends a
+    shell tool, not with a BrokenPipeError traceback."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        try:   # the interpreter's own flush at exit would raise again
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         args = _parse(argv)
     except SceneError as exc:
@@ -139,6 +160,9 @@ def _load(args):
     from coupler.coupled import check_kinematics_file
 
     scene = load_scene(args.scene, args.overrides)
+    if scene.farfield is None and scene.sph is None:   # check refuses what run would refuse
+        raise SceneError("scene", args.scene, "a scene with a [farfield] or an [sph] section (or both): this one "
+                                              "has neither, so there is nothing to run")
     check_kinematics_file(scene)
     from coupler.cost import memory_refusal, sph_particle_counts
     from sph.config import track_id_error

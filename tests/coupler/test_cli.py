@@ -454,6 +454,19 @@ def test_a_missing_run_section_says_so(tmp_path, capsys):
     assert "scene section [run] is missing: every scene needs one (duration, " in err and "None" not in err
 
 
+@pytest.mark.parametrize("command", ["check", "run"])
+def test_a_scene_with_nothing_to_run_is_refused_by_check_as_by_run(tmp_path, capsys, command):
+    """check said "valid" (exit 0) for a scene of [run] alone, which run refused naming the
+    scene's name, not its file (user review)."""
+    p = tmp_path / "b4.toml"
+    p.write_text("[run]\nduration = 1.0\n")
+    args = [command, str(p)] + (["--out", str(tmp_path / "o"), "--quiet"] if command == "run" else [])
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f"'{p}'" in err and "[farfield] or an [sph] section" in err and err.count("nothing to run") == 1
+    assert not (tmp_path / "o").exists()
+
+
 @pytest.mark.parametrize("sig, code, what", [(15, 143, "terminated (SIGTERM)"), (2, 130, "interrupted")])
 @pytest.mark.parametrize("callback", ["swallows", "converts"])
 def test_a_signal_that_a_c_callback_swallows_or_converts_still_stops_the_run(tmp_path, capsys, monkeypatch,
@@ -494,3 +507,17 @@ def test_a_signal_that_a_c_callback_swallows_or_converts_still_stops_the_run(tmp
     err = capsys.readouterr().err
     assert f"{what} while starting up" in err and "Traceback" not in err
     assert not (tmp_path / "o" / "run_info.json").exists()
+
+
+def test_a_reader_that_closes_the_pipe_ends_check_quietly():
+    """`wavecouple check SCENE | head -1` printed a BrokenPipeError traceback and exited 1."""
+    import subprocess
+    import sys
+
+    scene = Path(__file__).resolve().parents[2] / "configs" / "farfield_stokes2.toml"
+    exe = Path(sys.executable).parent / "wavecouple"
+    p = subprocess.Popen([str(exe), "check", str(scene)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()   # before it prints: its first write meets a closed pipe
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err
