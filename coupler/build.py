@@ -57,6 +57,16 @@ def advice(scene, damping_reflection=None) -> list[str]:
     """Measured accuracy warnings for the scene's settings (README, "Accuracy of the SPH wave").
     ``damping_reflection``: the scene's :func:`damping_reflection_of`, if already computed."""
     lines = []
+    w = scene.wave
+    if w is not None and w.theory == "stokes2":
+        from coupler.scene import _stokes2_truncation
+        from potential_flow.waves import STOKES2_TRUNCATION_ADVICE
+
+        trunc = _stokes2_truncation(w)
+        if trunc is not None and trunc > STOKES2_TRUNCATION_ADVICE:
+            lines.append(f"wave.theory = 'stokes2' at H = {w.height:g} m: its profile is {100 * trunc:.1f} % of H off "
+                         "the 5th-order one (what 2nd order leaves out; refused above 10 %); 'stokes5' or 'fenton' "
+                         "describe this wave better")
     sph = scene.sph
     if sph is not None and sph.inlet != "none" and (sph.coefh < 1.5 or sph.boundary == "dbc"):
         lines.append(f"sph.coefh = {sph.coefh:g} with sph.boundary = '{sph.boundary}': SPH waves of this set-up "

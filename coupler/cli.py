@@ -213,7 +213,7 @@ def cmd_check(args) -> int:
     w = report["wave"]
     if w is not None:
         print(f"wave: H = {w['height']:.4g} m, L ~ {w['length']:.4g} m, {100 * w['fraction_of_limit']:.1f} % of "
-              f"the highest steady wave ({w['limiting_height']:.4g} m), Ursell number {w['ursell']:.3g}")
+              f"the highest steady wave ({w['limiting_height']:.4g} m at this L), Ursell number {w['ursell']:.3g}")
     print("builds:")
     for line in report["builds"]:
         print(f"  - {line}")

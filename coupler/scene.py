@@ -19,8 +19,8 @@ from typing import Any
 
 from coupler.schema import ABSENT, Section, SceneError, did_you_mean, option
 from potential_flow.config import FarfieldSection
-from potential_flow.waves import (THEORIES, URSELL_STOKES_MAX, airy_wavelength, breaking_height, linear_phase_speed,
-                                  limiting_height, ursell_number)
+from potential_flow.waves import (STOKES2_TRUNCATION_MAX, THEORIES, URSELL_STOKES_MAX, airy_wavelength,
+                                  breaking_height, limiting_height, linear_phase_speed, ursell_number)
 from sph.config import SPHSection
 
 
@@ -373,6 +373,17 @@ def _raschii_length(w) -> float:
                          + long_wave) from None
 
 
+def _stokes2_truncation(w) -> float | None:
+    """``potential_flow.waves.stokes2_truncation`` of the scene's wave; None where raschii's
+    Stokes series cannot be evaluated (the height check then speaks)."""
+    from potential_flow.waves import stokes2_truncation
+
+    try:
+        return stokes2_truncation(w.height, w.depth, period=w.period, length=w.wavelength, g=w.gravity)
+    except (ArithmeticError, ValueError):
+        return None
+
+
 def limit_wavelength(w) -> float:
     """The wavelength the highest-steady-wave limit is taken at: as given, or, given the
     period, raschii's (nonlinear, up to ~9 % longer than the linear estimate; cached)."""
@@ -411,6 +422,13 @@ def _validate_wave(s: Scene) -> None:
                          f"below the highest steady wave {hlim:.4g} m for depth {w.depth} m and "
                          f"L = {L_wave:.4g} m (Williams 1981; the breaking rules allow {hmax:.4g} m, but "
                          "no steady wave exists above this)")
+    if w.theory == "stokes2":   # the theory's own truncation, below the limit
+        trunc = _stokes2_truncation(w)
+        if trunc is not None and trunc > STOKES2_TRUNCATION_MAX:
+            raise SceneError("wave.theory", w.theory,
+                             f"a Stokes-2 wave whose profile is within {100 * STOKES2_TRUNCATION_MAX:g} % of H of "
+                             f"the 5th-order one; at H = {w.height:g} m it is {100 * trunc:.1f} % off (too steep for "
+                             "2nd order): use 'stokes5' or 'fenton'")
     if w.theory == "fenton":
         _raschii_length(w)      # cached; refuses a wave raschii cannot solve
     if s.bathymetry is not None:
@@ -426,9 +444,15 @@ def _validate_farfield(s: Scene) -> None:
     length = lay["length"]
     if length < 4 * dx:
         raise SceneError("farfield.length", length, f">= 4 dx = {4 * dx:.4g} m")
-    if ff.boundary == "relaxation" and lay["generation"] + lay["absorption"] >= length:
-        raise SceneError("farfield.absorption_zone", lay["absorption"],
-                         f"generation + absorption zones shorter than the domain ({length:.4g} m)")
+    zones = lay["generation"] + lay["absorption"]
+    if ff.boundary == "relaxation" and zones >= length:
+        # name the key the scene set: the length, else a zone (a zone's rule, 2 L, is no key)
+        key, value = (("farfield.length", ff.length) if ff.length is not None else
+                      ("farfield.absorption_zone", ff.absorption_zone) if ff.absorption_zone is not None else
+                      ("farfield.generation_zone", ff.generation_zone))
+        raise SceneError(key, value, f"a domain longer than its relaxation zones: generation "
+                                     f"{lay['generation']:.4g} m + absorption {lay['absorption']:.4g} m = "
+                                     f"{zones:.4g} m against farfield.length {length:.4g} m")
     if s.gauges is not None:
         for i, x in enumerate(s.gauges.x):
             if x < 0.0 and ff.length is None and ff.boundary != "periodic":

@@ -58,6 +58,8 @@ def test_base_scene_loads_and_is_frozen():
     ({"gauges__x": [1.0, 30.0], "farfield__length": 25.0}, "gauges.x[1]", "0 <= x <= 25 m"),
     ({"gauges__x": ["a"]}, "gauges.x[0]", "number"),
     ({"wave__theory": "airy", "wave__height": 0.15}, "wave.theory", "steepness"),
+    # the key the user set, not the absorption zone's 2 L rule (user review)
+    ({"farfield__length": 10.0}, "farfield.length", "longer than its relaxation zones"),
 ])
 def test_bad_values_name_key_value_and_range(changes, key, fragment):
     err = error_of(**changes)
