@@ -19,10 +19,21 @@ def plan(scene) -> list[str]:
     lines = []
     transport = scene.coupling.transport if scene.coupling is not None else None
     if scene.farfield is not None and (scene.sph is None or transport in (None, "inprocess", "mpi")):
-        why = "[farfield] present" + ("" if scene.sph is None else f", kinematics for the SPH inlet ({transport or 'inprocess'})")
+        feeds = scene.sph is not None and scene.sph.inlet != "none"
+        why = "[farfield] present" + (f", kinematics for the SPH inlet ({transport or 'inprocess'})" if feeds else "")
         lines.append(f"far field (potential flow, {scene.farfield.boundary}): {why}")
     if scene.sph is not None:
         lines.append("SPH subdomain: [sph] present")
+        if scene.sph.inlet == "inout_u_plus":
+            from sph.inlet_geometry import buffer_width, outlet_position
+
+            x_out = outlet_position(scene.sph)
+            lines.append(f"InOut U+: an outlet buffer replaces the damping zone, so the fluid ends at x = {x_out:.4g} m "
+                         f"(sph.tank_length - max(sph.damping_length, buffer width {buffer_width(scene.sph):.3g} m)); "
+                         "sph.damping_strength is not used")
+        if scene.sph.inlet == "none" and scene.farfield is not None:
+            lines.append("sph.inlet = 'none': the far field does not feed the SPH tank, which runs beside it as a "
+                         "closed tank (set sph.inlet = 'uw', 'u' or 'inout_u_plus' to couple them)")
         if scene.sph.inlet != "none":
             if scene.farfield is None and transport != "file":
                 src = "analytic source (no [farfield]): the scene's [wave] through raschii"

@@ -42,7 +42,9 @@ class SPHSection(Section):
     column_width: float | None = option(None, gt=0.0, units="m",
                                         doc="dam break: a column this wide at the left wall instead of a layer")
     column_height: float | None = option(None, gt=0.0, units="m", doc="dam break: column height")
-    damping_length: float = option(0.0, ge=0.0, units="m", doc="damping zone at the downstream end (0 = off)")
+    damping_length: float = option(0.0, ge=0.0, units="m", doc="damping zone at the downstream end (0 = off); with "
+                                   "inlet = 'inout_u_plus' an outlet buffer takes its place and the fluid ends at "
+                                   "tank_length - max(damping_length, buffer width)")
     damping_shape: str = option("quadratic", choices=("linear", "quadratic", "cosine"),
                                 doc="velocity reduction profile across the damping zone")
     damping_strength: float = option(10.0, gt=0.0, units="s-1", doc="damping rate at the end of the zone "

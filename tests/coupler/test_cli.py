@@ -521,3 +521,20 @@ def test_a_reader_that_closes_the_pipe_ends_check_quietly():
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141
     assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_check_says_what_inout_u_plus_does_with_the_damping_zone_and_when_nothing_feeds_the_sph(capsys):
+    """User review: InOut U+ shortened the fluid by sph.damping_length without a word, and a
+    far-field scene given an [sph] with no inlet was described as feeding it."""
+    from sph.inlet_geometry import outlet_position
+    from coupler.scene import load_scene
+
+    root = Path(__file__).resolve().parents[2] / "configs"
+    sets = ["--set", "sph.inlet=inout_u_plus"]
+    assert main(["check", str(root / "stokes2_intermediate.toml")] + sets) == 0
+    out = capsys.readouterr().out
+    x_out = outlet_position(load_scene(root / "stokes2_intermediate.toml", ["sph.inlet=inout_u_plus"]).sph)
+    assert f"the fluid ends at x = {x_out:.4g} m" in out and "damping_strength is not used" in out
+    assert main(["check", str(root / "farfield_stokes2.toml"), "--set", "sph.dp=0.04"]) == 0
+    out = capsys.readouterr().out
+    assert "kinematics for the SPH inlet" not in out and "does not feed the SPH tank" in out
