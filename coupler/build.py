@@ -239,7 +239,7 @@ def interface_spacing_advice(scene) -> list[str]:
         return []
     if c is not None and c.transport == "file":
         return []
-    from coupler.coupled import interface_grid_for
+    from coupler.coupled import interface_dx, interface_grid_for
 
     x = interface_grid_for(scene).x
     dx = float(np.max(np.diff(x))) if x.size > 1 else 0.0
@@ -248,8 +248,9 @@ def interface_spacing_advice(scene) -> list[str]:
     if loss <= INTERFACE_LOSS_ADVICE:
         return []
     fine = scene.wavelength / 64
-    return [f"interface columns {dx:.3g} m apart (coupling.interface_dx = "
-            f"{'far-field dx' if c is None or c.interface_dx is None else c.interface_dx}): linear interpolation "
+    limit = (f"at most the far-field dx {interface_dx(scene):.3g} m, coupling.interface_dx being unset"
+             if c is None or c.interface_dx is None else f"at most coupling.interface_dx = {c.interface_dx:g} m")
+    return [f"interface columns {dx:.3g} m apart (the buffer's span in equal steps of {limit}): linear interpolation "
             f"between them weakens the wave in the buffer by up to {100 * loss:.2g} % of its amplitude; "
             f"coupling.interface_dx = {fine:.3g} (L/64) loses {100 * (1 - math.cos(0.5 * k * fine)):.2g} %"]
 

@@ -60,9 +60,18 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
         errs = r.get("errors", {})
         if all(k in errs and abs(errs[k]) <= v for k, v in tol.items()):
             ok.append(r)
-    if not ok:
-        best = {k: min(abs(r.get("errors", {}).get(k, float("inf"))) for r in rows) for k in tol}
-        return [f"no measured setting meets {tol}; the best measured: {best}"]
+    if not ok:   # the one measured setting nearest to all the tolerances at once, not each
+        # metric's best from a different row (that read as a setting never measured)
+        def shortfall(r):
+            errs = r.get("errors", {})
+            return max(abs(errs.get(k, float("inf"))) / v if v > 0 else float("inf") for k, v in tol.items())
+
+        best = min(rows, key=shortfall)
+        wanted = ", ".join(f"{k} <= {v:g}" for k, v in tol.items())
+        got = ", ".join(f"{k} {abs(best.get('errors', {}).get(k, float('nan'))):.3g}" for k in tol)
+        s = ", ".join(f"{k}={v}" for k, v in best["settings"].items())
+        return [f"no measured setting meets {wanted}; the nearest is {s}: {got} "
+                f"({shortfall(best):.2g} x the tolerance at worst)"]
     ok.sort(key=lambda r: r["wall_per_sim_s"])
     # one line per setting: the table can hold a setting measured twice (another run length or
     # machine load); the cheaper measurement is listed, with how many there were

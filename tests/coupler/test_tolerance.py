@@ -25,6 +25,10 @@ def test_suggest_lists_cheapest_setting_meeting_all_tolerances(tmp_path):
     lines = suggest(None, ["amplitude=0.05"], p)
     assert lines[0].startswith("dp=0.02") and len(lines) == 2
     assert "no measured setting" in suggest(None, ["amplitude=0.01"], p)[0]
+    # the nearest single row, not each metric's best from another row (0.02 and 6.0 were never
+    # measured together): dp 0.01 is 2x the amplitude tolerance, dp 0.02 is 4x and 3x
+    line = suggest(None, ["amplitude=0.01", "phase=2"], p)[0]
+    assert "the nearest is dp=0.01: amplitude 0.02, phase 3 (2 x the tolerance at worst)" in line
 
 
 def test_a_setting_measured_twice_is_listed_once(tmp_path):
