@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 import traceback
 from pathlib import Path
 
@@ -176,11 +177,16 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
     peer = 1 - rank
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
     try:
         if role == "farfield":
             info = run_farfield_rank(scene, out, False, comm, peer, role_comm, restart_key)
         else:
             info = run_sph_rank(scene, out, progress, comm, peer, role_comm, restart_key)
+        # the waits span the rank's whole run (handshake, the SPH's wait for the wave before its
+        # time loop, the closing drain), wall_time_s only its time loop: a 1 s job read 1.9 s
+        # of waiting in 0.8 s of wall time
+        info["rank_wall_s"] = time.perf_counter() - started
     except SceneError as exc:
         print(f"{prefix} ({role}): {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

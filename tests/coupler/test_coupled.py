@@ -374,13 +374,16 @@ def test_mpi_frames_above_the_eager_limit_end_the_job(tmp_path):
     wait for ever (60 s and exit 3 before the closing handshake). The SPH rank now drains
     them before its DONE."""
     out = tmp_path / "big"
-    t0 = time.perf_counter()
+    # the hang ended in the far field's 60 s timeout and exit 3: the exit code tells, not a
+    # wall-clock bound (75 s on a loaded machine for a job of about 25 s)
     r = run_mpi(["--out", str(out), "--set", "coupling.transport=mpi", "--set", "coupling.interface_dx=0.01"]
-                + QUICK, timeout=120)
+                + QUICK, timeout=240)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert time.perf_counter() - t0 < 60
     info = json.loads((out / "mpi_farfield.json").read_text())
     assert info["bytes_per_frame"] > 16 * 1024
+    for role in ("farfield", "sph"):   # the waits are counted over the whole rank
+        info = json.loads((out / f"mpi_{role}.json").read_text())
+        assert info["wait_wall_s"] <= info["rank_wall_s"] and info["wall_time_s"] <= info["rank_wall_s"]
 
 
 @pytest.mark.mpi
