@@ -64,6 +64,55 @@ def plan(scene) -> list[str]:
     return lines
 
 
+def resolved_by_rule(scene, farfield_dt: float | None = None) -> dict[str, dict[str, tuple[float, str]]]:
+    """The values that keys left unset (None) take by their rule (docs/scene_keys.md), as
+    {section: {key: (value, rule)}}, for ``check``'s key list. ``farfield_dt``: the step the
+    far field will take (``coupler.cost.farfield_cost``)."""
+    out: dict[str, dict[str, tuple[float, str]]] = {}
+    w, ff, sph, c = scene.wave, scene.farfield, scene.sph, scene.coupling
+    if w is not None:
+        from coupler.scene import limit_wavelength
+
+        if w.period is None:
+            out.setdefault("wave", {})["period"] = (_period_of(w), f"{w.theory}'s, from the wavelength")
+        else:
+            out.setdefault("wave", {})["wavelength"] = (limit_wavelength(w), f"{w.theory}'s, from the period")
+    if ff is not None and w is not None:
+        lay = scene.farfield_layout()
+        sec = out.setdefault("farfield", {})
+        if ff.generation_zone is None:
+            sec["generation_zone"] = (lay["generation"], "2 L")
+        if ff.absorption_zone is None:
+            sec["absorption_zone"] = (lay["absorption"], "2 L")
+        if ff.length is None:
+            sec["length"] = (lay["length"], lay["sized_by"])
+        if ff.dt is None and farfield_dt is not None:
+            sec["dt"] = (farfield_dt, f"farfield.courant {ff.courant:g}, dividing run.output_interval")
+    if sph is not None:
+        sec = out.setdefault("sph", {})
+        if sph.inlet != "none" and sph.buffer_width is None:
+            sec["buffer_width"] = (sph.resolved_buffer_width, "kernel support + dp")
+        if sph.output_interval is None:
+            sec["output_interval"] = (scene.run.output_interval, "run.output_interval")
+        if sph.inlet != "none" and ff is not None and w is not None and (c is None or c.transport != "file"):
+            from coupler.coupled import exchange_interval, interface_dx
+
+            sec = out.setdefault("coupling", {})
+            if c is None or c.inlet_x is None:
+                sec["inlet_x"] = (scene.farfield_layout()["inlet_x"], "1 L after the generation zone")
+            if c is None or c.interface_dx is None:
+                sec["interface_dx"] = (interface_dx(scene), "the far-field dx")
+            if (c is None or c.exchange_interval is None) and farfield_dt is not None:
+                sec["exchange_interval"] = (exchange_interval(scene, farfield_dt), "the far-field step")
+    return {k: v for k, v in out.items() if v}
+
+
+def _period_of(w) -> float:
+    from potential_flow.waves import scene_wave
+
+    return float(scene_wave(w, False).period)
+
+
 def advice(scene, damping_reflection=None) -> list[str]:
     """Measured accuracy warnings for the scene's settings (README, "Accuracy of the SPH wave").
     ``damping_reflection``: the scene's :func:`damping_reflection_of`, if already computed."""

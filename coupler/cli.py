@@ -197,6 +197,11 @@ def cmd_check(args) -> int:
         from coupler.tolerance import suggest
 
         report["suggestions"] = suggest(scene, args.tolerance)
+    from coupler.build import resolved_by_rule
+
+    rules = resolved_by_rule(scene, report["farfield"]["dt"] if "farfield" in report else None)
+    report["resolved"] = {sec: {k: {"value": v, "rule": r} for k, (v, r) in keys.items()}
+                          for sec, keys in rules.items()}
     if args.json:
         print(json.dumps(report, indent=2, default=float))
         return 0
@@ -208,8 +213,18 @@ def cmd_check(args) -> int:
         for k, v in table.items():
             print(f"  {k} = {v!r}")
         unset = [f.name for f in dataclasses.fields(getattr(scene, sec)) if f.name not in table]
-        if unset:   # None: resolved by a rule (docs/scene_keys.md), results in the lines below
-            print(f"  (not set: {', '.join(unset)})")
+        for k in unset:   # None: resolved by a rule (docs/scene_keys.md)
+            if k in rules.get(sec, {}):
+                value, rule = rules[sec][k]
+                print(f"  {k} = {value:.6g}  (not set; by rule: {rule})")
+        off = [k for k in unset if k not in rules.get(sec, {})]
+        if off:
+            print(f"  (not set, off: {', '.join(off)})")
+    for sec in rules:   # a rule's value in a section the scene leaves out ([coupling])
+        if sec not in report["scene"]:
+            print(f"[{sec}]  (not in the scene; by rule)")
+            for k, (value, rule) in rules[sec].items():
+                print(f"  {k} = {value:.6g}  ({rule})")
     w = report["wave"]
     if w is not None:
         print(f"wave: H = {w['height']:.4g} m, L ~ {w['length']:.4g} m, {100 * w['fraction_of_limit']:.1f} % of "

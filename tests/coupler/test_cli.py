@@ -538,3 +538,22 @@ def test_check_says_what_inout_u_plus_does_with_the_damping_zone_and_when_nothin
     assert main(["check", str(root / "farfield_stokes2.toml"), "--set", "sph.dp=0.04"]) == 0
     out = capsys.readouterr().out
     assert "kinematics for the SPH inlet" not in out and "does not feed the SPH tank" in out
+
+
+def test_check_prints_what_the_rules_make_of_unset_keys(tmp_path, capsys):
+    """docs/scene_keys.md promised the resolved values; check listed the keys as "not set", and
+    the SPH inlet's far-field x of a scene without [coupling] appeared only in --json."""
+    from coupler.scene import load_scene
+
+    p = tmp_path / "b7.toml"
+    p.write_text('[run]\nduration = 10.0\n[wave]\ntheory = "stokes2"\nheight = 0.08\nperiod = 2.0\n'
+                 'depth = 1.0\n[farfield]\n[sph]\ninlet = "uw"\n')
+    assert main(["check", str(p)]) == 0
+    out = capsys.readouterr().out
+    lay = load_scene(p).farfield_layout()
+    assert f"  absorption_zone = {lay['absorption']:.6g}  (not set; by rule: 2 L)" in out
+    assert f"[coupling]  (not in the scene; by rule)\n  inlet_x = {lay['inlet_x']:.6g}" in out
+    assert "(not set, off: checkpoint_interval)" in out
+    assert main(["check", str(p), "--json"]) == 0
+    resolved = json.loads(capsys.readouterr().out)["resolved"]
+    assert resolved["coupling"]["inlet_x"]["value"] == pytest.approx(lay["inlet_x"])
