@@ -80,9 +80,9 @@ def resolved_by_rule(scene, farfield_dt: float | None = None) -> dict[str, dict[
     if ff is not None and w is not None:
         lay = scene.farfield_layout()
         sec = out.setdefault("farfield", {})
-        if ff.generation_zone is None:
+        if ff.generation_zone is None and ff.boundary == "relaxation":
             sec["generation_zone"] = (lay["generation"], "2 L")
-        if ff.absorption_zone is None:
+        if ff.absorption_zone is None and ff.boundary == "relaxation":
             sec["absorption_zone"] = (lay["absorption"], "2 L")
         if ff.length is None:
             sec["length"] = (lay["length"], lay["sized_by"])
