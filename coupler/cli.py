@@ -65,9 +65,9 @@ def _parser() -> argparse.ArgumentParser:
                    help=_SET_HELP)
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--restart", default=None, metavar="DIR",
-                   help="resume the run in DIR from its newest checkpoint (any scene; the run that wrote DIR "
-                        "needs run.checkpoint_interval, and this one the same scene file and --set overrides; "
-                        "an MPI job under the same mpiexec)")
+                   help="resume the run in DIR from its newest checkpoint: give the same scene file and --set "
+                        "overrides as the run that wrote DIR (which needed run.checkpoint_interval; any other "
+                        "scene is refused), and for an MPI job the same mpiexec")
     c = sub.add_parser("check", help="validate and print the resolved scene and a cost estimate",
                        epilog=_EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
     c.add_argument("scene", help="scene file (TOML)")
@@ -100,8 +100,9 @@ def _parse(argv):
             raise SceneError("--set", key, f"KEY=VALUE in one word, without spaces: --set {key}={value}")
     parser = _parser()
     args, extra = parser.parse_known_args(argv)
-    if extra:
-        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    if extra:   # the subcommand's usage, not the top level's
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     return args
 
 
@@ -227,7 +228,7 @@ def cmd_check(args) -> int:
                 print(f"  {k} = {value:.6g}  ({rule})")
     w = report["wave"]
     if w is not None:
-        print(f"wave: H = {w['height']:.4g} m, L ~ {w['length']:.4g} m, {100 * w['fraction_of_limit']:.1f} % of "
+        print(f"wave: H = {w['height']:.4g} m, L ~ {w['length']:.4g} m (the theory's, nonlinear), {100 * w['fraction_of_limit']:.1f} % of "
               f"the highest steady wave ({w['limiting_height']:.4g} m at this L), Ursell number {w['ursell']:.3g}")
     print("builds:")
     for line in report["builds"]:
@@ -236,7 +237,8 @@ def cmd_check(args) -> int:
         f = report["farfield"]
         lay = f["layout"]
         print(f"far field: domain {lay['length']:.3f} m (generation {lay['generation']:.3f} m, absorption "
-              f"{lay['absorption']:.3f} m; length from {lay['sized_by']}), L = {lay['wavelength']:.4f} m")
+              f"{lay['absorption']:.3f} m; length from {lay['sized_by']}), L = {lay['wavelength']:.4f} m (linear, sizes dx and "
+              "the zones)")
         print(f"  grid {f['nx']} x {f['nz']} = {f['points']} points, dx = {f['dx']:.4g} m, dt = {f['dt']:.4g} s, "
               f"{f['steps']} steps")
         print(f"  expected wall time ~{f['wall_s']:.1f} s, memory ~{f['memory_mb']:.0f} MB "
@@ -345,8 +347,9 @@ def _run_mpi(scene, out, progress, args) -> int:
             create_output_folder(out, "--out" if args.restart is None else "--restart")
             return _run_scene(scene, out, progress, restart=args.restart)   # in-process checkpoints
         return _fail("coupling.transport = 'mpi' needs two ranks: start it with "
-                     "`mpiexec -n 2 wavecouple run SCENE` (or set coupling.transport = 'inprocess')",
-                     EXIT_BAD_INPUT)
+                     "`mpiexec -n 2 wavecouple run SCENE` (the venv's .venv/bin/mpiexec), or set "
+                     "coupling.transport = 'inprocess', or coupling.fallback = true to run in one process "
+                     "when started without mpiexec", EXIT_BAD_INPUT)
     from coupler.mpi_run import run_mpi
 
     if comm.Get_size() == 2:

@@ -150,6 +150,11 @@ def check_kinematics_file(scene) -> None:
     c = scene.coupling
     if c is None or c.transport != "file":
         return
+    from pathlib import Path
+
+    if not Path(c.file).is_file():   # not HDF5's whole open-flags text
+        raise SceneError("coupling.file", c.file, "an existing kinematics.nc (of an earlier far-field run): "
+                                                   "no such file")
     try:
         src = FileSource(c.file)
     except (OSError, ValueError, KeyError) as exc:

@@ -45,7 +45,13 @@ def _refused(capsys, path, *needles):
 
 
 def test_missing_file(tmp_path, capsys):
-    _refused(capsys, tmp_path / "none.nc", "readable kinematics.nc")
+    _refused(capsys, tmp_path / "none.nc", "no such file")
+
+
+def test_unreadable_file(tmp_path, capsys):
+    path = tmp_path / "text.nc"
+    path.write_text("not a NetCDF file")
+    _refused(capsys, path, "readable kinematics.nc")
 
 
 def test_file_ending_before_the_run(tmp_path, capsys):
