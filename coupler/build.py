@@ -173,6 +173,32 @@ def advice(scene, damping_reflection=None) -> list[str]:
                      "sqrt(g h), a speed a dam break or a breaking wave reaches, so weak compressibility "
                      "(|u| <= 0.1 c0) fails there and densities leave [rho_min, rho_max]; DualSPHysics' "
                      "cases use 10-40 (the scenes here 20)")
+    lines += cost_advice(scene)
+    return lines
+
+
+#: an estimate above this (s) gets an advice line: a day, the scale of a batch job's limit
+LONG_RUN_ADVICE_S = 86400.0
+
+
+def cost_advice(scene) -> list[str]:
+    """A line where the estimated wall time exceeds a day (sph.dp = 0.001 on coupled_stokes2
+    was accepted at ~41 million s without a word): what sizes it and what a coarser setting costs."""
+    from coupler.cost import farfield_cost, sph_cost
+
+    lines = []
+    if scene.sph is not None:
+        s = sph_cost(scene)
+        if s["wall_s"] > LONG_RUN_ADVICE_S:
+            lines.append(f"the SPH is estimated at ~{s['wall_s'] / 86400:.3g} days of wall time on {s['threads']} "
+                         f"thread(s) ({s['particles']['total']:,} particles, ~{s['steps']:,} steps); the cost grows "
+                         f"as dp^-3 in 2D: sph.dp = {2 * scene.sph.dp:g} costs about an eighth")
+    if scene.farfield is not None and scene.wave is not None:
+        f = farfield_cost(scene)
+        if f["wall_s"] > LONG_RUN_ADVICE_S:
+            lines.append(f"the far field is estimated at ~{f['wall_s'] / 86400:.3g} days of wall time "
+                         f"({f['points']:,} points, {f['steps']:,} steps); farfield.points_per_wavelength and "
+                         "run.duration size it")
     return lines
 
 

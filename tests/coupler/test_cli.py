@@ -557,3 +557,12 @@ def test_check_prints_what_the_rules_make_of_unset_keys(tmp_path, capsys):
     assert main(["check", str(p), "--json"]) == 0
     resolved = json.loads(capsys.readouterr().out)["resolved"]
     assert resolved["coupling"]["inlet_x"]["value"] == pytest.approx(lay["inlet_x"])
+
+
+def test_an_estimate_beyond_a_day_gets_an_advice_line(capsys):
+    """sph.dp = 0.001 on coupled_stokes2 was accepted at ~41 million s without a word."""
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "coupled_stokes2.toml")
+    assert main(["check", scene, "--set", "sph.dp=0.001"]) == 0
+    assert "advice: the SPH is estimated at ~" in capsys.readouterr().out
+    assert main(["check", scene]) == 0
+    assert "days of wall time" not in capsys.readouterr().out
