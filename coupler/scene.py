@@ -104,8 +104,11 @@ class GaugesSection(Section):
 
 @dataclass(frozen=True)
 class KinematicsSection(Section):
-    x: tuple[float, ...] = option((), units="m", doc="far-field columns written to kinematics.nc")
-    z: tuple[float, ...] = option((), units="m", doc="levels (above still water) written to kinematics.nc")
+    x: tuple[float, ...] = option((), units="m", doc="far-field columns written to kinematics.nc (empty: the "
+                                                     "SPH inlet's interface columns, or none without [sph])")
+    z: tuple[float, ...] = option((), units="m", doc="levels (above still water) written to kinematics.nc "
+                                                     "(empty: the interface levels with [sph], else "
+                                                     "coupling.interface_levels from the bed to 1.5 H)")
     interval: float | None = option(None, gt=0.0, units="s",
                                     doc="interval between kinematics frames (default run.output_interval)")
 
@@ -116,7 +119,8 @@ class CouplingSection(Section):
                             doc="how far-field kinematics reach the SPH inlet")
     file: str | None = option(None, doc="transport = 'file': the kinematics.nc of an earlier far-field run")
     inlet_x: float | None = option(None, units="m",
-                                   doc="far-field x of the SPH inlet interface x0 (default: 1 L after generation)")
+                                   doc="far-field x of the SPH inlet interface x0 (default: 1 L after the "
+                                       "generation zone; 0 with a file source and no [farfield])")
     exchange_interval: float | None = option(None, gt=0.0, units="s",
                                              doc="interval between interface frames (default: far-field dt)")
     interface_dx: float | None = option(None, gt=0.0, units="m", doc="interface column spacing (default: far-field dx; L/64 for an analytic source)")
