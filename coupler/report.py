@@ -154,6 +154,12 @@ def run_summary(d: Path, keep_history: bool = False) -> dict:
                     da, dphi = gauge_errors(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
                                             wave.omega, wave.period, t_start=t_arr)
                     row = {"x": x, "amplitude_error": da, "phase_error_deg": dphi}
+                    if not np.isfinite(da) and t.size:   # say why the table shows '-'
+                        row["note"] = (f"no whole period of the developed wave at x = {x:.4g} m: it arrives at "
+                                       f"t = {t_arr:.3g} s and the record ends at {t[-1]:.3g} s"
+                                       if t_arr + wave.period > t[-1] + 1e-9 else
+                                       f"x = {x:.4g} m: fewer than 8 finite samples in its whole periods "
+                                       f"after t = {t_arr:.3g} s")
                     hist = period_history(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
                                           wave.omega, wave.period, t_arr)
                     if hist["t_mid"].size >= 3:
@@ -448,6 +454,9 @@ def make_report(dirs: list[Path], out: Path) -> list[str]:
     for d, r in zip(dirs, rows):
         if "drift_note" in r:
             lines.append(f"{d}: no drift: {r['drift_note']}")
+        for g in r.get("gauges", []):
+            if "note" in g:
+                lines.append(f"{d}: no gauge error: {g['note']}")
     _plot_gauges(dirs, out, lines)
     _plot_drift(dirs, out, lines)
     for d in dirs:

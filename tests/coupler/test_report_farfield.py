@@ -56,3 +56,23 @@ def test_report_on_a_folder_without_outputs_exits_2(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["report", str(tmp_path / "empty")]) == 2
     assert "holds no run_info.json and no output files" in capsys.readouterr().err
+
+
+def test_report_says_why_a_short_run_has_no_gauge_errors(tmp_path, capsys):
+    """A run shorter than the developed wave's arrival printed rows of '-' without a reason."""
+    from coupler.report import developed_start, group_velocity, _wave_from_scene, _scene_of, _open
+
+    run = tmp_path / "short"
+    assert main(["run", str(ROOT / "configs" / "farfield_stokes2.toml"), "--out", str(run), "--quiet",
+                 "--set", "run.duration=4"]) == 0
+    capsys.readouterr()
+    assert main(["report", str(run)]) == 0
+    out = capsys.readouterr().out
+    with _open(run / "gauges.nc") as ds:
+        scene = _scene_of(ds)
+        x = float(ds["x"].values[0])
+    wave = _wave_from_scene(scene)
+    t0, off = developed_start(scene, wave, sph_gauges=False)
+    arrival = t0 + (x + off) / group_velocity(wave)   # ramp + half a period, then c_g: after 4 s
+    assert f"no gauge error: no whole period of the developed wave at x = {x:.4g} m: it arrives at " \
+           f"t = {arrival:.3g} s and the record ends at 4 s" in out
