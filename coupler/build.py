@@ -389,13 +389,21 @@ def damping_advice(scene, reflection=None, limit: float = 0.02) -> list[str]:
     """A warning when the damping zone reflects more than ``limit`` of the wave, with the
     strength that reflects least at this length and a length that meets the limit
     (``reflection``: the scene's :func:`damping_reflection_of`, if already computed)."""
+    sph = scene.sph
+    if sph is not None and sph.inlet in ("uw", "u") and sph.damping_length <= 0 and scene.wave is not None:
+        from coupler.coupled import target_wave
+
+        L = target_wave(scene).length
+        return [f"sph.damping_length = 0 with sph.inlet = '{sph.inlet}': the wave reflects whole from the tank's "
+                f"right wall ({sph.tank_length:g} m, {sph.tank_length / L:.2g} L from the inlet) and the inlet "
+                "sends it back, so the tank holds a standing wave, not the far field's; a zone of 1-2 L "
+                f"(sph.damping_length = {L:.3g} to {2 * L:.3g} m, with sph.tank_length longer by as much) absorbs it"]
     r = reflection if reflection is not None else damping_reflection_of(scene)
     if r is None or r.coefficient <= limit:
         return []
     from coupler.coupled import target_wave
     from sph.damping_reflection import best_strength
 
-    sph = scene.sph
     T = target_wave(scene).period
     L = 2 * math.pi / r.k
     s_best, r_best = best_strength(T, sph.water_depth, sph.damping_length, sph.damping_shape, sph.gravity)

@@ -566,3 +566,15 @@ def test_an_estimate_beyond_a_day_gets_an_advice_line(capsys):
     assert "advice: the SPH is estimated at ~" in capsys.readouterr().out
     assert main(["check", scene]) == 0
     assert "days of wall time" not in capsys.readouterr().out
+
+
+def test_an_inlet_tank_without_a_damping_zone_is_advised(tmp_path, capsys):
+    """[sph] inlet = 'uw' at the defaults (a 1 m tank, no damping zone) got no word about the
+    right wall, which reflects the whole wave back to the inlet."""
+    p = tmp_path / "b7.toml"
+    p.write_text('[run]\nduration = 10.0\n[wave]\ntheory = "stokes2"\nheight = 0.08\nperiod = 2.0\n'
+                 'depth = 1.0\n[farfield]\n[sph]\ninlet = "uw"\n')
+    assert main(["check", str(p)]) == 0
+    assert "advice: sph.damping_length = 0 with sph.inlet = 'uw': the wave reflects whole" in capsys.readouterr().out
+    assert main(["check", str(p), "--set", "sph.damping_length=0.5", "--set", "sph.tank_length=2.0"]) == 0
+    assert "reflects whole" not in capsys.readouterr().out
