@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from coupler.schema import SceneError
+from coupler.schema import ABSENT, SceneError
 
 from coupler.exit_codes import (EXIT_BAD_INPUT, EXIT_STOPPED, handle_signals, interruption, raise_if_signalled,
                                  stopped)
@@ -142,6 +142,10 @@ def _main(argv: list[str] | None) -> int:
         if args.command == "report":
             return cmd_report(args)
     except SceneError as exc:
+        if getattr(args, "json", False):   # check --json: a tool reading stdout gets the refusal too
+            value = None if exc.value is ABSENT else exc.value
+            print(json.dumps({"error": {"key": exc.key, "value": value, "allowed": exc.allowed,
+                                        "message": str(exc)}}, indent=2, default=str))
         return _fail(str(exc), EXIT_BAD_INPUT)
     except MemoryError as exc:
         return _fail(f"out of memory ({exc or 'an allocation failed'}): the scene needs more than this machine "

@@ -578,3 +578,13 @@ def test_an_inlet_tank_without_a_damping_zone_is_advised(tmp_path, capsys):
     assert "advice: sph.damping_length = 0 with sph.inlet = 'uw': the wave reflects whole" in capsys.readouterr().out
     assert main(["check", str(p), "--set", "sph.damping_length=0.5", "--set", "sph.tank_length=2.0"]) == 0
     assert "reflects whole" not in capsys.readouterr().out
+
+
+def test_check_json_reports_a_refusal_as_json(capsys):
+    """check --json printed the refusal on stderr only: a tool reading stdout got nothing."""
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "coupled_stokes2.toml")
+    assert main(["check", scene, "--json", "--set", "farfield.order=5"]) == 2
+    captured = capsys.readouterr()
+    err = json.loads(captured.out)["error"]
+    assert err["key"] == "farfield.order" and err["value"] == 5 and "[2, 4, 6, 8]" in err["allowed"]
+    assert "farfield.order" in captured.err
