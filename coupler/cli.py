@@ -47,7 +47,7 @@ stopped (instability, particle guard, failed MPI rank), outputs so far readable;
 143 SIGTERM; 141 the output pipe closed early (| head)"""
 
 _SET_HELP = ("override a scene key with a TOML value (repeatable): farfield.order=4, gauges.x=[1.0,2.5]; "
-             "every key: docs/scene_keys.md")
+             "KEY=default takes the key's default; every key: docs/scene_keys.md")
 
 
 def _parser() -> argparse.ArgumentParser:

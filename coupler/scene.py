@@ -55,7 +55,8 @@ class WaveSection(Section):
     def validate(self, name: str) -> None:
         if (self.period is None) == (self.wavelength is None):
             raise SceneError(f"{name}.period", self.period,
-                             "exactly one of wave.period and wave.wavelength")
+                             "give one of wave.period and wave.wavelength, not both or neither (to switch "
+                             "from one to the other: --set wave.wavelength=L --set wave.period=default)")
 
     @property
     def length_estimate(self) -> float:
@@ -249,7 +250,9 @@ def _parse_value(text: str) -> Any:
 
 
 def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
-    """Apply ``KEY=VALUE`` strings (``farfield.order=4``, ``gauges.x=[1.0,2.5]``)."""
+    """Apply ``KEY=VALUE`` strings (``farfield.order=4``, ``gauges.x=[1.0,2.5]``); the value
+    ``default`` removes the key, so it takes its default (``wave.period=default`` with
+    ``wave.wavelength=5.0`` switches a scene from period to wavelength)."""
     data = json.loads(json.dumps(data))
     for item in overrides or ():
         if "=" not in item:
@@ -262,6 +265,10 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
             raise SceneError(key, text, f"section.key with a section among {sorted(SECTIONS)};"
                                         f"{hint}".rstrip(";"))
         section, name = parts
+        if text.strip() == "default":   # back to the key's default (wave.period: unset, for a wavelength)
+            if isinstance(data.get(section), dict):   # and no section created for it
+                data[section].pop(name, None)
+            continue
         table = data.setdefault(section, {})
         if not isinstance(table, dict):
             raise SceneError(section, table, "a table")

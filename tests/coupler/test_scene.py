@@ -231,3 +231,14 @@ def test_positions_outside_what_the_scene_builds_are_refused(changes, key, fragm
         scene_from_dict(data)
     assert info.value.key == key
     assert fragment in str(info.value), str(info.value)
+
+
+def test_an_override_to_default_removes_the_key():
+    """A scene giving wave.period could not be switched to wave.wavelength from the command
+    line: both set is refused, and no value unset the period (user review)."""
+    data = apply_overrides(BASE, ["wave.wavelength=5.0", "wave.period=default", "sph.dp=default"])
+    s = scene_from_dict(data)
+    assert s.wave.period is None and s.wave.wavelength == 5.0
+    assert s.sph is None   # "default" creates no section
+    with pytest.raises(SceneError, match="wave.period=default"):
+        scene_from_dict(apply_overrides(BASE, ["wave.wavelength=5.0"]))
