@@ -284,6 +284,8 @@ def sections_added_by(path: str | Path, overrides: list[str] | tuple[str, ...] =
     added = []
     for item in overrides or ():
         section = item.split("=", 1)[0].strip().split(".")[0]
+        if item.split("=", 1)[-1].strip() == "default":   # creates nothing (apply_overrides)
+            continue
         if section not in raw and section not in added:
             added.append(section)
     return added
