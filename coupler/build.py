@@ -193,7 +193,8 @@ def cost_advice(scene) -> list[str]:
             lines.append(f"the SPH is estimated at ~{s['wall_s'] / 86400:.3g} days of wall time on {s['threads']} "
                          f"thread(s) ({s['particles']['total']:,} particles, ~{s['steps']:,} steps); the cost grows "
                          f"as dp^-3 in 2D: sph.dp = {2 * scene.sph.dp:g} costs about an eighth")
-    if scene.farfield is not None and scene.wave is not None:
+    transport = scene.coupling.transport if scene.coupling is not None else None
+    if scene.farfield is not None and scene.wave is not None and transport != "file":   # as plan() builds it
         f = farfield_cost(scene)
         if f["wall_s"] > LONG_RUN_ADVICE_S:
             lines.append(f"the far field is estimated at ~{f['wall_s'] / 86400:.3g} days of wall time "
