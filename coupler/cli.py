@@ -15,8 +15,8 @@ from pathlib import Path
 
 from coupler.schema import ABSENT, SceneError
 
-from coupler.exit_codes import (EXIT_BAD_INPUT, EXIT_STOPPED, handle_signals, interruption, raise_if_signalled,
-                                 stopped)
+from coupler.exit_codes import (EXIT_BAD_INPUT, EXIT_STOPPED, forget_signals, handle_signals, interruption,
+                                 raise_if_signalled, stopped)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -132,6 +132,7 @@ def _main(argv: list[str] | None) -> int:
         args = _parse(argv)
     except SceneError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
+    forget_signals()   # a signal that stopped an earlier command in this process is not this one's
     if argv is None:    # the console script: SIGTERM stops a run as Ctrl-C does
         handle_signals()
     try:

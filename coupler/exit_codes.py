@@ -50,10 +50,15 @@ def handle_sigterm() -> None:
 
 def handle_signals() -> None:
     """The CLI's handlers: SIGTERM raises :class:`Terminated`, SIGINT KeyboardInterrupt, and
-    both are recorded (:data:`_received`, cleared here)."""
-    _received.clear()
+    both are recorded (:data:`_received`)."""
     handle_sigterm()
     signal.signal(signal.SIGINT, _raise_interrupt)
+
+
+def forget_signals() -> None:
+    """Clear the record: each ``wavecouple`` command starts with none (an earlier command in
+    the same process, a test, may have been stopped by one)."""
+    _received.clear()
 
 
 def signal_received() -> int | None:

@@ -51,7 +51,7 @@ def test_check_states_the_wave_as_a_fraction_of_the_highest_steady_wave(tmp_path
                  'wavelength = 6.283185307179586\ndepth = 1.0\n[farfield]\nboundary = "periodic"\n'
                  'initial = "wave"\n')
     assert main(["check", str(p)]) == 0
-    assert "50.0 % of the highest steady wave (0.6306 m)" in capsys.readouterr().out
+    assert "50.0 % of the highest steady wave (0.6306 m at this L)" in capsys.readouterr().out
 
 
 def test_check_advises_against_measured_inaccurate_wave_settings(capsys):

@@ -83,6 +83,10 @@ def test_a_signal_during_the_writes_stops_the_run_after_the_last_writer(sig):
     from coupler.exit_codes import Terminated, _raise_terminated, handle_sigterm
 
     old = signal.getsignal(signal.SIGTERM)
+    old_int = signal.getsignal(signal.SIGINT)
+    # Python's own SIGINT handler even where the suite was started in the background, which
+    # leaves SIGINT ignored (a non-interactive shell's `cmd &`)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     handle_sigterm()
     try:
         m, a, b = FixedStep(0.01), [], []
@@ -102,3 +106,4 @@ def test_a_signal_during_the_writes_stops_the_run_after_the_last_writer(sig):
         assert signal.getsignal(signal.SIGTERM) is _raise_terminated
     finally:
         signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGINT, old_int)
