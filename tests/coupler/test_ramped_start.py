@@ -104,6 +104,7 @@ def _kinetic(d: Path):
         return ds.time.values.copy(), ds[names[0]].values.copy(), ds.total_mass.values.copy()
 
 
+@pytest.mark.slow   # three coupled runs, one over MPI: 82 s of CI's 14 min on session 20's machine
 def test_spun_up_far_field_ramped_in_at_the_inlet(tmp_path, capsys):
     """The SPH starts at rest at 6 s with the far field's developed-front wave at the inlet:
     ramped over half a second the flume's kinetic energy 0.1 s in is a small fraction of
