@@ -77,8 +77,8 @@ def resolved_by_rule(scene, farfield_dt: float | None = None) -> dict[str, dict[
             out.setdefault("wave", {})["period"] = (_period_of(w), f"{w.theory}'s, from the wavelength")
         else:
             out.setdefault("wave", {})["wavelength"] = (limit_wavelength(w), f"{w.theory}'s, from the period")
-    if ff is not None and w is not None:
-        lay = scene.farfield_layout()
+    lay = scene.farfield_layout() if ff is not None and w is not None else None
+    if lay is not None:
         sec = out.setdefault("farfield", {})
         if ff.generation_zone is None and ff.boundary == "relaxation":
             sec["generation_zone"] = (lay["generation"], "2 L")
@@ -94,12 +94,12 @@ def resolved_by_rule(scene, farfield_dt: float | None = None) -> dict[str, dict[
             sec["buffer_width"] = (sph.resolved_buffer_width, "kernel support + dp")
         if sph.output_interval is None:
             sec["output_interval"] = (scene.run.output_interval, "run.output_interval")
-        if sph.inlet != "none" and ff is not None and w is not None and (c is None or c.transport != "file"):
+        if sph.inlet != "none" and lay is not None and (c is None or c.transport != "file"):
             from coupler.coupled import exchange_interval, interface_dx
 
             sec = out.setdefault("coupling", {})
             if c is None or c.inlet_x is None:
-                sec["inlet_x"] = (scene.farfield_layout()["inlet_x"], "1 L after the generation zone")
+                sec["inlet_x"] = (lay["inlet_x"], "1 L after the generation zone")
             if c is None or c.interface_dx is None:
                 sec["interface_dx"] = (interface_dx(scene), "the far-field dx")
             if (c is None or c.exchange_interval is None) and farfield_dt is not None:

@@ -249,6 +249,10 @@ def _parse_value(text: str) -> Any:
         return text
 
 
+#: the ``--set`` value that removes a key, so that it takes its default
+DEFAULT_VALUE = "default"
+
+
 def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
     """Apply ``KEY=VALUE`` strings (``farfield.order=4``, ``gauges.x=[1.0,2.5]``); the value
     ``default`` removes the key, so it takes its default (``wave.period=default`` with
@@ -265,7 +269,7 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
             raise SceneError(key, text, f"section.key with a section among {sorted(SECTIONS)};"
                                         f"{hint}".rstrip(";"))
         section, name = parts
-        if text.strip() == "default":   # back to the key's default (wave.period: unset, for a wavelength)
+        if text.strip() == DEFAULT_VALUE:   # back to the key's default (wave.period: unset, for a wavelength)
             if isinstance(data.get(section), dict):   # and no section created for it
                 data[section].pop(name, None)
             continue
@@ -284,7 +288,7 @@ def sections_added_by(path: str | Path, overrides: list[str] | tuple[str, ...] =
     added = []
     for item in overrides or ():
         section = item.split("=", 1)[0].strip().split(".")[0]
-        if item.split("=", 1)[-1].strip() == "default":   # creates nothing (apply_overrides)
+        if item.split("=", 1)[-1].strip() == DEFAULT_VALUE:   # creates nothing (apply_overrides)
             continue
         if section not in raw and section not in added:
             added.append(section)

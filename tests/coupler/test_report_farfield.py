@@ -11,13 +11,20 @@ from coupler.cli import main
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_report_of_a_farfield_run_has_no_sph_quantities(tmp_path, capsys):
-    run = tmp_path / "ff"
+def _farfield_report(tmp_path, capsys, name: str, duration: float) -> tuple[Path, str]:
+    """Run farfield_stokes2 for ``duration`` seconds into tmp_path/name, then report on it:
+    (run folder, the report's stdout)."""
+    run = tmp_path / name
     assert main(["run", str(ROOT / "configs" / "farfield_stokes2.toml"), "--out", str(run), "--quiet",
-                 "--set", "run.duration=24"]) == 0
+                 "--set", f"run.duration={duration:g}"]) == 0
     capsys.readouterr()
     assert main(["report", str(run)]) == 0
-    table = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("ff ")][0]
+    return run, capsys.readouterr().out
+
+
+def test_report_of_a_farfield_run_has_no_sph_quantities(tmp_path, capsys):
+    run, out = _farfield_report(tmp_path, capsys, "ff", 24)
+    table = [ln for ln in out.splitlines() if ln.startswith("ff ")][0]
     cells = table.split()
     # run, gauge x, amplitude error, phase error, then drift buf, drift fl, mass chg, excl, wall s
     assert cells[0] == "ff" and cells[2].endswith("%") and "nan" not in table
@@ -62,12 +69,7 @@ def test_report_says_why_a_short_run_has_no_gauge_errors(tmp_path, capsys):
     """A run shorter than the developed wave's arrival printed rows of '-' without a reason."""
     from coupler.report import developed_start, group_velocity, _wave_from_scene, _scene_of, _open
 
-    run = tmp_path / "short"
-    assert main(["run", str(ROOT / "configs" / "farfield_stokes2.toml"), "--out", str(run), "--quiet",
-                 "--set", "run.duration=4"]) == 0
-    capsys.readouterr()
-    assert main(["report", str(run)]) == 0
-    out = capsys.readouterr().out
+    run, out = _farfield_report(tmp_path, capsys, "short", 4)
     with _open(run / "gauges.nc") as ds:
         scene = _scene_of(ds)
         x = float(ds["x"].values[0])
