@@ -242,3 +242,6 @@ def test_an_override_to_default_removes_the_key():
     assert s.sph is None   # "default" creates no section
     with pytest.raises(SceneError, match="wave.period=default"):
         scene_from_dict(apply_overrides(BASE, ["wave.wavelength=5.0"]))
+    with pytest.raises(SceneError, match="unknown key; did you mean 'farfield.order'") as info:
+        apply_overrides(BASE, ["farfield.ordre=default"])   # a misspelt key is not silently dropped
+    assert info.value.key == "farfield.ordre"
