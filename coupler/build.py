@@ -22,6 +22,12 @@ def plan(scene) -> list[str]:
         feeds = scene.sph is not None and scene.sph.inlet != "none"
         why = "[farfield] present" + (f", kinematics for the SPH inlet ({transport or 'inprocess'})" if feeds else "")
         lines.append(f"far field (potential flow, {scene.farfield.boundary}): {why}")
+    if transport == "mpi":
+        one_rank = ("runs in-process instead (coupling.fallback = true)" if scene.coupling.fallback
+                    else "is refused (coupling.fallback = false)")
+        lines.append("coupling.transport = 'mpi': far field and SPH on two ranks, started with "
+                     f"`mpiexec -n 2 wavecouple run SCENE` (the venv's .venv/bin/mpiexec); started without it, "
+                     f"the job {one_rank}")
     if scene.sph is not None:
         lines.append("SPH subdomain: [sph] present")
         if scene.sph.inlet == "inout_u_plus":

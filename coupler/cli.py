@@ -63,7 +63,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default=None, help="output folder (default runs/<scene name>, under the current folder)")
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help=_SET_HELP)
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--quiet", action="store_true",
+                   help="no progress bar and no list of what is built; advice, errors and the closing summary "
+                        "still print")
     r.add_argument("--restart", default=None, metavar="DIR",
                    help="resume the run in DIR from its newest checkpoint: give the same scene file and --set "
                         "overrides as the run that wrote DIR (which needed run.checkpoint_interval; any other "
@@ -75,7 +77,8 @@ def _parser() -> argparse.ArgumentParser:
                    help=_SET_HELP)
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.add_argument("--tolerance", action="append", default=[], metavar="METRIC=VALUE",
-                   help="suggest measured settings that meet a tolerance, cheapest first (repeatable): "
+                   help="suggest measured settings that meet a tolerance (repeatable), those measured with the "
+                        "scene's kind of wave source first, each group cheapest first in core-seconds: "
                         "amplitude (first-harmonic amplitude error, relative: 0.05 = 5 %%), phase (degrees), "
                         "drift (depth-averaged buffer drift error, relative)")
     rep = sub.add_parser("report", help="figures and a summary table from run folders")
@@ -208,6 +211,11 @@ def cmd_check(args) -> int:
     rules = resolved_by_rule(scene, report["farfield"]["dt"] if "farfield" in report else None)
     report["resolved"] = {sec: {k: {"value": v, "rule": r} for k, (v, r) in keys.items()}
                           for sec, keys in rules.items()}
+    from coupler.scene import key_origins
+
+    origins = key_origins(args.scene, args.overrides)
+    report["set_by"] = {sec: {k: origins.get(sec, {}).get(k, "default") for k in table}
+                        for sec, table in report["scene"].items()}
     if args.json:
         print(json.dumps(report, indent=2, default=float))
         return 0
@@ -216,8 +224,9 @@ def cmd_check(args) -> int:
 
     for sec, table in report["scene"].items():
         print(f"[{sec}]")
-        for k, v in table.items():
-            print(f"  {k} = {v!r}")
+        for k, v in table.items():   # the file's own values unmarked
+            by = report["set_by"][sec][k]
+            print(f"  {k} = {v!r}" + ("" if by == "file" else f"  ({by})"))
         unset = [f.name for f in dataclasses.fields(getattr(scene, sec)) if f.name not in table]
         for k in unset:   # None: resolved by a rule (docs/scene_keys.md)
             if k in rules.get(sec, {}):
@@ -322,7 +331,7 @@ def cmd_run(args) -> int:
                    f"same files in {out}. Run it without mpiexec{fix}")
         return _fail(message, EXIT_BAD_INPUT) if rank == 0 else EXIT_BAD_INPUT
     create_output_folder(out, "--out" if args.restart is None else "--restart")
-    return _run_scene(scene, out, progress, restart=args.restart)
+    return _run_scene(scene, out, progress, restart=args.restart, quiet=args.quiet)
 
 
 def launched_ranks() -> tuple[int, int]:
@@ -350,7 +359,7 @@ def _run_mpi(scene, out, progress, args) -> int:
 
             scene = replace(scene, coupling=replace(scene.coupling, transport="inprocess"))
             create_output_folder(out, "--out" if args.restart is None else "--restart")
-            return _run_scene(scene, out, progress, restart=args.restart)   # in-process checkpoints
+            return _run_scene(scene, out, progress, restart=args.restart, quiet=args.quiet)   # in-process checkpoints
         return _fail("coupling.transport = 'mpi' needs two ranks: start it with "
                      "`mpiexec -n 2 wavecouple run SCENE` (the venv's .venv/bin/mpiexec), or set "
                      "coupling.transport = 'inprocess', or coupling.fallback = true to run in one process "
@@ -381,8 +390,8 @@ def _busy_machine_advice(scene) -> list[str]:
     return [line] if line else []
 
 
-def _run_scene(scene, out, progress, restart: str | None = None) -> int:
-    """Run a single-process scene; print what is built, then the summary line."""
+def _run_scene(scene, out, progress, restart: str | None = None, quiet: bool = False) -> int:
+    """Run a single-process scene; print what is built (unless ``quiet``), then the summary line."""
     from coupler.build import advice, build_simulation, plan
     from coupler.restart import attach_checkpoints, common_checkpoint_time, output_files, restore
 
@@ -392,8 +401,9 @@ def _run_scene(scene, out, progress, restart: str | None = None) -> int:
         out = Path(restart)
         key = common_checkpoint_time(out, ("inprocess",))
         check_checkpoint(checkpoints(out)["inprocess"][key], scene, out)
-    for line in plan(scene):
-        print(f"wavecouple: {line}", file=sys.stderr)
+    if not quiet:   # what is built is information, not a message about a problem: no "wavecouple:" prefix
+        for line in plan(scene):
+            print(f"builds: {line}", file=sys.stderr)
     for line in advice(scene) + _busy_machine_advice(scene):
         print(f"wavecouple: advice: {line}", file=sys.stderr)
     with output_files(resume=restart is not None) as files:

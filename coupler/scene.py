@@ -298,6 +298,21 @@ def sections_added_by(path: str | Path, overrides: list[str] | tuple[str, ...] =
     return added
 
 
+def key_origins(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> dict[str, dict[str, str]]:
+    """Who set each key: {section: {key: 'file' | '--set'}}; a key of neither takes its default.
+    Call after :func:`load_scene` has accepted the file and overrides."""
+    raw = tomllib.loads(Path(path).read_text())
+    out = {sec: {k: "file" for k in table} for sec, table in raw.items() if isinstance(table, dict)}
+    for item in overrides or ():
+        key, text = item.split("=", 1)
+        section, name = key.strip().split(".")
+        if text.strip() == DEFAULT_VALUE:
+            out.get(section, {}).pop(name, None)
+        else:
+            out.setdefault(section, {})[name] = "--set"
+    return out
+
+
 def load_scene(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scene:
     """Read, override and validate a scene file."""
     path = Path(path)

@@ -7,7 +7,10 @@ wavelength) with measured errors (``amplitude``: first-harmonic amplitude error 
 the gauges, relative; ``phase``: degrees; ``drift``: relative depth-averaged
 buffer drift error) and wall time per simulated second with the numba threads it ran on
 (``threads`` in ``run_info.json``). Settings that
-meet every requested tolerance are listed cheapest first.
+meet every requested tolerance are listed cheapest first, in core-seconds per simulated
+second (wall x threads, so that rows measured on 1 and on 2 threads compare), and those
+measured with the scene's kind of wave source (``farfield=none``: an analytic inlet;
+otherwise a far-field-fed one) before the others, which a note marks.
 """
 from __future__ import annotations
 
@@ -72,7 +75,7 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
         s = ", ".join(f"{k}={v}" for k, v in best["settings"].items())
         return [f"no measured setting meets {wanted}; the nearest is {s}: {got} "
                 f"({shortfall(best):.2g} x the tolerance at worst)"]
-    ok.sort(key=lambda r: r["wall_per_sim_s"])
+    ok.sort(key=lambda r: (not same_source(r, scene), core_seconds(r)))
     # one line per setting: the table can hold a setting measured twice (another run length or
     # machine load); the cheaper measurement is listed, with how many there were
     seen: dict = {}
@@ -84,7 +87,30 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
         s = ", ".join(f"{k}={v}" for k, v in r["settings"].items())
         e = ", ".join(f"{k} {abs(v):.3g}" for k, v in r["errors"].items())
         where = f"{r['threads']} thread(s)" if r.get("threads") else "this machine, threads not recorded"
-        more = (f"; measured {len(same)} times, up to {same[-1]['wall_per_sim_s']:.1f} s"
+        more = (f"; measured {len(same)} times, up to {max(x['wall_per_sim_s'] for x in same):.1f} s wall"
                 if len(same) > 1 else "")
-        lines.append(f"{s}: {e}; {r['wall_per_sim_s']:.1f} s wall per simulated second ({where}){more}")
+        lines.append(f"{s}: {e}; {r['wall_per_sim_s']:.1f} s wall per simulated second ({where}, "
+                     f"{core_seconds(r):.1f} core-s){more}")
+    shown = [same[0] for same in list(seen.values())[:5]]
+    others = [r for r in shown if not same_source(r, scene)]
+    if others:
+        fed = scene.farfield is not None
+        lines.append(f"{len(others)} of these {'were' if len(others) > 1 else 'was'} measured with "
+                     + ("an analytic inlet (farfield=none), and this scene's inlet is fed by its far field, "
+                        "which adds the far field's own error (README, 'Far-field accuracy')" if fed else
+                        "a far-field-fed inlet, and this scene's inlet is analytic (no [farfield])"))
     return lines
+
+
+def core_seconds(row: dict) -> float:
+    """Wall time per simulated second times the numba threads it ran on (1 where not recorded)."""
+    return row["wall_per_sim_s"] * (row.get("threads") or 1)
+
+
+def same_source(row: dict, scene) -> bool:
+    """Whether ``row`` was measured with the wave source ``scene`` uses: an analytic inlet
+    (settings farfield = 'none') or one fed by a far field. Any row matches ``scene`` None."""
+    if scene is None or scene.sph is None:
+        return True
+    analytic_row = str(row.get("settings", {}).get("farfield", "none")) == "none"
+    return analytic_row == (scene.farfield is None)

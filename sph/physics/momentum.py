@@ -2,7 +2,6 @@
 
     dv_a/dt = - sum_b m_b (p_a + p_b) / (rho_a rho_b) grad_a W_ab
 """
-import numpy as np
 
 
 def pressure_pairs(m_b, p_a, p_b, rho_a, rho_b, gradw):

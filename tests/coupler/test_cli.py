@@ -588,3 +588,39 @@ def test_check_json_reports_a_refusal_as_json(capsys):
     err = json.loads(captured.out)["error"]
     assert err["key"] == "farfield.order" and err["value"] == 5 and "[2, 4, 6, 8]" in err["allowed"]
     assert "farfield.order" in captured.err
+
+
+def test_quiet_hides_what_is_built_and_a_clean_run_prints_no_error_prefix(tmp_path, capsys):
+    """The build list is information: it reads 'builds: ...', not 'wavecouple: ...' (the prefix of
+    errors and advice), and --quiet hides it with the progress bar; the summary still prints."""
+    scene = str(scene_file(tmp_path, duration=0.2))
+    clean = ["--set", "gauges.x=[12.0]"]   # out of the generation zone: no advice line
+    assert main(["run", scene, "--out", str(tmp_path / "loud"), "--set", "run.progress=false"] + clean) == 0
+    loud = capsys.readouterr()
+    assert "builds: far field (potential flow" in loud.err and "wavecouple:" not in loud.err
+    assert main(["run", scene, "--out", str(tmp_path / "quiet"), "--quiet"] + clean) == 0
+    quiet = capsys.readouterr()
+    assert quiet.err == "" and "outputs in" in quiet.out
+
+
+@pytest.mark.parametrize("fallback, one_rank", [("true", "runs in-process instead"), ("false", "is refused")])
+def test_check_says_an_mpi_scene_needs_two_ranks_and_what_one_rank_does(capsys, fallback, one_rank):
+    assert main(["check", "configs/coupled_stokes2.toml", "--set", "coupling.transport=mpi",
+                 "--set", f"coupling.fallback={fallback}"]) == 0
+    builds = capsys.readouterr().out.split("builds:")[1]
+    assert "mpiexec -n 2 wavecouple run" in builds and f"the job {one_rank}" in builds
+    assert main(["check", "configs/coupled_stokes2.toml"]) == 0   # in-process: no MPI line
+    assert "mpiexec" not in capsys.readouterr().out.split("builds:")[1]
+
+
+def test_check_marks_which_values_are_defaults_and_which_come_from_set(tmp_path, capsys):
+    scene = str(scene_file(tmp_path))
+    assert main(["check", scene, "--set", "farfield.order=6", "--set", "farfield.nz=default"]) == 0
+    table = capsys.readouterr().out.split("[farfield]")[1].split("[")[0]
+    assert "  points_per_wavelength = 12.0\n" in table          # from the file: unmarked
+    assert "  order = 6  (--set)\n" in table
+    assert "  nz = 9  (default)\n" in table and "  courant = 0.5\n" in table
+    assert main(["check", scene, "--json", "--set", "farfield.order=6"]) == 0
+    set_by = json.loads(capsys.readouterr().out)["set_by"]
+    assert set_by["farfield"]["order"] == "--set" and set_by["farfield"]["rtol"] == "default"
+    assert set_by["wave"]["height"] == "file"

@@ -39,7 +39,7 @@ def test_a_setting_measured_twice_is_listed_once(tmp_path):
     p.write_text(json.dumps({"rows": rows}))
     lines = suggest(None, ["amplitude=0.05"], p)
     assert len(lines) == 2 and lines[0].startswith("dp=0.04")
-    assert "22.4 s wall" in lines[1] and "measured 2 times, up to 41.8 s" in lines[1]
+    assert "22.4 s wall" in lines[1] and "measured 2 times, up to 41.8 s wall" in lines[1]
 
 
 def test_a_scene_without_sph_is_not_offered_sph_settings():
@@ -51,3 +51,29 @@ def test_a_scene_without_sph_is_not_offered_sph_settings():
     lines = suggest(scene, ["amplitude=0.05"])
     assert len(lines) == 1 and "no [sph]" in lines[0] and "farfield_tradeoff" in lines[0]
     assert "H/dp" not in lines[0]
+
+
+def test_rows_on_different_thread_counts_are_ordered_by_core_seconds_and_sources_are_told_apart(tmp_path):
+    """A 2-thread row at 15 s wall costs 30 core-s, more than a 1-thread row at 20 s; for a
+    far-field-fed scene, the far-field-fed row comes first and the analytic ones get a note."""
+    from pathlib import Path
+
+    from coupler.scene import load_scene
+
+    rows = [{"settings": {"dp": 0.02, "farfield": "none"}, "errors": {"amplitude": 0.01},
+             "wall_per_sim_s": 15.0, "threads": 2},
+            {"settings": {"dp": 0.04, "farfield": "none"}, "errors": {"amplitude": 0.02},
+             "wall_per_sim_s": 20.0, "threads": 1},
+            {"settings": {"dp": 0.04, "farfield": "6:16"}, "errors": {"amplitude": 0.03},
+             "wall_per_sim_s": 40.0, "threads": 1}]
+    p = tmp_path / "cal.json"
+    p.write_text(json.dumps({"rows": rows}))
+    configs = Path(__file__).resolve().parents[2] / "configs"
+    fed = suggest(load_scene(configs / "coupled_stokes2.toml"), ["amplitude=0.05"], p)
+    assert [line.split(":")[0] for line in fed[:3]] == ["dp=0.04, farfield=6", "dp=0.04, farfield=none",
+                                                         "dp=0.02, farfield=none"]
+    assert "30.0 core-s" in fed[2]
+    assert fed[3].startswith("2 of these were measured with an analytic inlet")
+    analytic = suggest(load_scene(configs / "stokes2_intermediate.toml"), ["amplitude=0.05"], p)
+    assert analytic[0].startswith("dp=0.04, farfield=none") and "farfield=6:16" in analytic[2]
+    assert analytic[3].startswith("1 of these was measured with a far-field-fed inlet")

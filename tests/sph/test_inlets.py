@@ -304,7 +304,7 @@ def test_inlet_u_puts_entering_fluid_on_the_rows_and_never_overlaps():
     x_last = ps.pos[bf, 0].max()
     ps.pos[a] = (x_last + 0.3 * dp, 0.5 * dp + 0.45 * dp)      # above the first row's slot
     ps.pos[b] = (x_last + 0.6 * dp, 3.5 * dp + 0.2 * dp)       # half a spacing beyond the last column
-    removed0, n0 = inlet.removed, ps.pos.shape[0]
+    removed0 = inlet.removed
     ps.pos[[a, b], 0] -= 0.7 * dp                               # into the buffer (x < 0)
     assert np.all(ps.pos[[a, b], 0] < 0.0)
     inlet.apply(m, 0.01, 1e-3)
