@@ -269,6 +269,7 @@ def test_inprocess_restart_reproduces_the_uninterrupted_run(tmp_path, capsys):
     assert info["particle_steps_per_s"] == pytest.approx(rate, rel=0.02)
 
 
+@pytest.mark.slow   # 32 s of a CI near its 15 min on a slow machine; the in-process and MPI restarts stay in CI
 def test_restart_of_an_sph_that_waited_reproduces_the_uninterrupted_run(tmp_path, capsys):
     """The SPH started at 3.25 s (coupling.arrival_threshold); a restart from its checkpoint
     at 3.3 s carries on at 3.3 s, not by waiting again, and keeps the start time."""
