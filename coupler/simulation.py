@@ -135,12 +135,20 @@ def _progress_bar(total: float, label: str):
     from tqdm import tqdm
 
     return tqdm(total=round(total, 6), unit="s(sim)", desc=label, file=sys.stderr,
-                bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.3f}/{total:.3f} s "
-                           "[{elapsed}<{remaining}{postfix}]", mininterval=0.5)
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.3f}/{total:.3f} s [{elapsed}{postfix}]",
+                mininterval=0.5, postfix="ETA ?")
 
 
 def _update_bar(bar, simulated: float, steps: int, wall: float) -> None:
-    bar.n = round(simulated, 6)
-    if wall > 0:
-        bar.set_postfix_str(f"{steps / wall:.1f} steps/s", refresh=False)
-    bar.refresh() if steps % 20 == 0 else None
+    """Advance the bar to ``simulated`` seconds, with the ETA and steps/s measured from the end
+    of the first step: that step holds numba's compilation (52 s of the main job's first SPH
+    step on a slow machine), and tqdm's own rate, which counts it, put the first ETA at 44 h."""
+    first = getattr(bar, "wavecouple_first_step", None)
+    if first is None:
+        bar.wavecouple_first_step = (steps, wall, simulated)
+    elif wall > first[1] and simulated > first[2]:
+        span = wall - first[1]
+        eta = (bar.total - simulated) * span / (simulated - first[2])
+        bar.set_postfix_str(f"ETA {bar.format_interval(eta)}, {(steps - first[0]) / span:.1f} steps/s",
+                            refresh=False)
+    bar.update(round(simulated, 6) - bar.n)   # displays at most every mininterval

@@ -107,3 +107,20 @@ def test_a_signal_during_the_writes_stops_the_run_after_the_last_writer(sig):
     finally:
         signal.signal(signal.SIGTERM, old)
         signal.signal(signal.SIGINT, old_int)
+
+
+def test_progress_rates_leave_out_the_first_steps_compilation(capsys):
+    """A first step of 50 s (numba compiling), then 0.01 simulated s per 0.05 s of wall, i.e.
+    20 steps/s and 0.2 simulated s per s: with 9.59 s left to simulate the ETA is 47.95 s. Counting
+    the first step, as the bar once did, gave 0.4 / 52 s and an ETA of 21 minutes."""
+    from coupler.simulation import _progress_bar, _update_bar
+
+    bar = _progress_bar(10.0, "SPH")
+    assert bar.postfix == "ETA ?"
+    _update_bar(bar, 0.01, 1, 50.0)
+    for k in range(2, 42):
+        _update_bar(bar, 0.01 * k, k, 50.0 + 0.05 * (k - 1))
+    postfix = bar.postfix
+    bar.close()
+    assert postfix == "ETA 00:47, 20.0 steps/s"
+    assert "t=0.410/10.000 s" in capsys.readouterr().err
