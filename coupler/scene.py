@@ -289,13 +289,23 @@ def sections_added_by(path: str | Path, overrides: list[str] | tuple[str, ...] =
     Call after :func:`load_scene` has accepted the file and overrides."""
     raw = tomllib.loads(Path(path).read_text())
     added = []
-    for item in overrides or ():
-        section = item.split("=", 1)[0].strip().split(".")[0]
-        if item.split("=", 1)[-1].strip() == DEFAULT_VALUE:   # creates nothing (apply_overrides)
+    for section, _, text in _accepted_overrides(overrides):
+        if text == DEFAULT_VALUE:   # creates nothing (apply_overrides)
             continue
         if section not in raw and section not in added:
             added.append(section)
     return added
+
+
+def _accepted_overrides(overrides) -> list[tuple[str, str, str]]:
+    """(section, key, stripped value text) of ``KEY=VALUE`` overrides that
+    :func:`apply_overrides` has accepted (so each splits as it does)."""
+    out = []
+    for item in overrides or ():
+        key, text = item.split("=", 1)
+        section, name = key.strip().split(".")
+        out.append((section, name, text.strip()))
+    return out
 
 
 def key_origins(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> dict[str, dict[str, str]]:
@@ -303,10 +313,8 @@ def key_origins(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
     Call after :func:`load_scene` has accepted the file and overrides."""
     raw = tomllib.loads(Path(path).read_text())
     out = {sec: {k: "file" for k in table} for sec, table in raw.items() if isinstance(table, dict)}
-    for item in overrides or ():
-        key, text = item.split("=", 1)
-        section, name = key.strip().split(".")
-        if text.strip() == DEFAULT_VALUE:
+    for section, name, text in _accepted_overrides(overrides):
+        if text == DEFAULT_VALUE:
             out.get(section, {}).pop(name, None)
         else:
             out.setdefault(section, {})[name] = "--set"

@@ -81,9 +81,10 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
     seen: dict = {}
     for r in ok:
         seen.setdefault(frozenset((k, str(v)) for k, v in r["settings"].items()), []).append(r)
-    lines = []
+    lines, others = [], 0
     for same in list(seen.values())[:5]:
         r = same[0]
+        others += not same_source(r, scene)
         s = ", ".join(f"{k}={v}" for k, v in r["settings"].items())
         e = ", ".join(f"{k} {abs(v):.3g}" for k, v in r["errors"].items())
         where = f"{r['threads']} thread(s)" if r.get("threads") else "this machine, threads not recorded"
@@ -91,11 +92,9 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
                 if len(same) > 1 else "")
         lines.append(f"{s}: {e}; {r['wall_per_sim_s']:.1f} s wall per simulated second ({where}, "
                      f"{core_seconds(r):.1f} core-s){more}")
-    shown = [same[0] for same in list(seen.values())[:5]]
-    others = [r for r in shown if not same_source(r, scene)]
     if others:
         fed = scene.farfield is not None
-        lines.append(f"{len(others)} of these {'were' if len(others) > 1 else 'was'} measured with "
+        lines.append(f"{others} of these {'were' if others > 1 else 'was'} measured with "
                      + ("an analytic inlet (farfield=none), and this scene's inlet is fed by its far field, "
                         "which adds the far field's own error (README, 'Far-field accuracy')" if fed else
                         "a far-field-fed inlet, and this scene's inlet is analytic (no [farfield])"))
