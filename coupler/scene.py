@@ -270,9 +270,8 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
                                         f"{hint}".rstrip(";"))
         section, name = parts
         if text.strip() == DEFAULT_VALUE:   # back to the key's default (wave.period: unset, for a wavelength)
-            fields = [f.name for f in dataclasses.fields(SECTIONS[section])]
-            if name not in fields:   # as a value for it would be refused
-                raise SceneError(key, text, f"unknown key;{did_you_mean(name, fields, section + '.')}")
+            if name not in {f.name for f in dataclasses.fields(SECTIONS[section])}:   # as a value would be
+                raise SECTIONS[section].unknown_key(section, name, text)
             if isinstance(data.get(section), dict):   # and no section created for it
                 data[section].pop(name, None)
             continue

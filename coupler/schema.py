@@ -175,6 +175,14 @@ class Section:
     """Mixin for frozen dataclass sections: loading from a TOML table, and back."""
 
     @classmethod
+    def unknown_key(cls, name: str, key: str, value: Any) -> SceneError:
+        """The error for ``key``, which section [``name``] does not have: a "did you mean" and
+        the keys it knows."""
+        fields = [f.name for f in dataclasses.fields(cls)]
+        return SceneError(f"{name}.{key}", value, f"unknown key;{did_you_mean(key, fields, name + '.')}"
+                                                  f"{_two_d_note(key)} [{name}] knows {sorted(fields)}")
+
+    @classmethod
     def from_table(cls, name: str, table: Any):
         if not isinstance(table, dict):
             raise SceneError(name, table, f"a table [{name}]")
@@ -182,9 +190,7 @@ class Section:
         fields = {f.name: f for f in dataclasses.fields(cls)}
         unknown = sorted(set(table) - set(fields))
         if unknown:
-            raise SceneError(f"{name}.{unknown[0]}", table[unknown[0]],
-                             f"unknown key;{did_you_mean(unknown[0], fields, name + '.')}"
-                             f"{_two_d_note(unknown[0])} [{name}] knows {sorted(fields)}")
+            raise cls.unknown_key(name, unknown[0], table[unknown[0]])
         kwargs = {}
         for fname, f in fields.items():
             key = f"{name}.{fname}"
