@@ -36,10 +36,28 @@ def run_mpi(args, timeout=240, env=None):
                           env={**os.environ, **(env or {})})
 
 
+# tracked: a fluid particle and the first buffer particle (dp 0.05: 6580 fluid particles, ids 0-6579)
+TRACKED = ["--set", "sph.track_ids=[0,6580]"]
+WITH_TRACKS = ("sph_gauges.nc", "sph_diagnostics.nc", "gauges.nc", "tracks.nc")
+# the module's two reference runs checkpoint every frame and track two particles, so the
+# restart tests start from them instead of repeating them (CI time); neither changes the wave
+CHECKPOINTED = QUICK + TRACKED + ["--set", "run.checkpoint_interval=0.1"]
+# a window of 2 frames (of the job's 6) for the MPI run: see test_mpi_restart_reproduces_...
+MPI_CHECKPOINTED = ["--set", "coupling.transport=mpi", "--set", "coupling.window=2"] + CHECKPOINTED
+
+
 @pytest.fixture(scope="module")
 def inprocess_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("inproc")
-    assert main(["run", str(SCENE), "--out", str(out)] + QUICK) == 0
+    assert main(["run", str(SCENE), "--out", str(out)] + CHECKPOINTED) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def mpi_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mpi") / "full"
+    r = run_mpi(["--out", str(out)] + MPI_CHECKPOINTED)
+    assert r.returncode == 0, r.stderr[-3000:]
     return out
 
 
@@ -166,11 +184,10 @@ def test_kinematics_file_holds_the_inlet_interface_nodes(inprocess_run):
 
 
 @pytest.mark.mpi
-def test_mpi_run_equals_inprocess_to_1e12(inprocess_run, tmp_path):
-    out = tmp_path / "mpi"
-    r = run_mpi(["--out", str(out), "--set", "coupling.transport=mpi"] + QUICK)
-    assert r.returncode == 0, r.stderr[-3000:]
-    np.testing.assert_allclose(gauges(out), gauges(inprocess_run), rtol=0, atol=1e-12)
+def test_mpi_run_equals_inprocess_to_1e12(inprocess_run, mpi_run):
+    np.testing.assert_allclose(gauges(mpi_run), gauges(inprocess_run), rtol=0, atol=1e-12)
+    # the SPH side in full (the MPI far field runs on past the end for frames the SPH may ask for)
+    _compare_dirs(inprocess_run, mpi_run, ("sph_gauges.nc", "sph_diagnostics.nc", "tracks.nc"), atol=1e-12)
 
 
 def test_mpi_scene_on_one_rank_falls_back_or_explains(tmp_path, capsys):
@@ -228,13 +245,13 @@ def test_killed_rank_ends_the_job(tmp_path):
         assert ds.sizes["time"] >= 1
 
 
-def _compare_dirs(a: Path, b: Path, names=("sph_gauges.nc", "sph_diagnostics.nc", "gauges.nc")):
+def _compare_dirs(a: Path, b: Path, names=("sph_gauges.nc", "sph_diagnostics.nc", "gauges.nc"), atol=1e-10):
     for name in names:
         with xr.open_dataset(a / name, engine="h5netcdf") as x, xr.open_dataset(b / name, engine="h5netcdf") as y:
             assert x.sizes == y.sizes, name
             np.testing.assert_allclose(y["time"].values, x["time"].values, rtol=0, atol=1e-12)
             for v in x.data_vars:
-                np.testing.assert_allclose(y[v].values, x[v].values, rtol=0, atol=1e-10, err_msg=f"{name}:{v}")
+                np.testing.assert_allclose(y[v].values, x[v].values, rtol=0, atol=atol, err_msg=f"{name}:{v}")
 
 
 def _stopped_copy(full: Path, dest: Path, t_last: str) -> Path:
@@ -246,17 +263,11 @@ def _stopped_copy(full: Path, dest: Path, t_last: str) -> Path:
     return dest
 
 
-# tracked: a fluid particle and the first buffer particle (dp 0.05: 6580 fluid particles, ids 0-6579)
-TRACKED = ["--set", "sph.track_ids=[0,6580]"]
-WITH_TRACKS = ("sph_gauges.nc", "sph_diagnostics.nc", "gauges.nc", "tracks.nc")
-
-
-def test_inprocess_restart_reproduces_the_uninterrupted_run(tmp_path, capsys):
-    ck = QUICK + TRACKED + ["--set", "run.checkpoint_interval=0.1"]
-    full = tmp_path / "full"
-    assert main(["run", str(SCENE), "--out", str(full)] + ck) == 0
+def test_inprocess_restart_reproduces_the_uninterrupted_run(inprocess_run, tmp_path, capsys):
+    full = inprocess_run
     part = _stopped_copy(full, tmp_path / "part", "0.2")
-    assert main(["run", str(SCENE), "--restart", str(part)] + ck) == 0
+    capsys.readouterr()
+    assert main(["run", str(SCENE), "--restart", str(part)] + CHECKPOINTED) == 0
     assert "restarted from the checkpoint at t = 0.1" in capsys.readouterr().err
     _compare_dirs(full, part, WITH_TRACKS)
     with xr.open_dataset(part / "tracks.nc", engine="h5netcdf") as ds, \
@@ -287,32 +298,26 @@ def test_restart_of_an_sph_that_waited_reproduces_the_uninterrupted_run(tmp_path
 
 
 @pytest.mark.mpi
-def test_mpi_restart_reproduces_the_uninterrupted_run(tmp_path):
+def test_mpi_restart_reproduces_the_uninterrupted_run(mpi_run, tmp_path):
     """A window of 2 frames (of the job's 6): the far field reaches each checkpoint time up
     to two frames ahead of the SPH, so its saved credit lags the SPH's checkpoint. That made
     every real MPI restart wait for ever (a credit the SPH never gives); now the restored
     credit starts at the checkpoint's frame."""
-    ck = ["--set", "coupling.transport=mpi", "--set", "run.checkpoint_interval=0.1",
-          "--set", "coupling.window=2"] + QUICK + TRACKED
-    full = tmp_path / "full"
-    r = run_mpi(["--out", str(full)] + ck)
-    assert r.returncode == 0, r.stderr[-3000:]
+    full = mpi_run
     part = _stopped_copy(full, tmp_path / "part", "0.2")
-    r = run_mpi(["--restart", str(part)] + ck, timeout=120)
+    r = run_mpi(["--restart", str(part)] + MPI_CHECKPOINTED, timeout=120)
     assert r.returncode == 0, r.stderr[-3000:]
     _compare_dirs(full, part, WITH_TRACKS)
 
 
 @pytest.mark.mpi
-def test_an_mpi_restart_refused_by_the_far_field_build_stops_both_ranks_with_2(tmp_path):
+def test_an_mpi_restart_refused_by_the_far_field_build_stops_both_ranks_with_2(mpi_run, tmp_path):
     """The far field's build refuses a folder missing gauges.nc; that ran before its error
     reporting, and the SPH rank waited 120 s for the handshake and exited 3."""
-    ck = ["--set", "coupling.transport=mpi", "--set", "run.checkpoint_interval=0.1"] + QUICK
-    full = tmp_path / "full"
-    assert run_mpi(["--out", str(full)] + ck).returncode == 0
+    full = shutil.copytree(mpi_run, tmp_path / "full")
     (full / "gauges.nc").unlink()
     t0 = time.perf_counter()
-    r = run_mpi(["--restart", str(full)] + ck, timeout=100)
+    r = run_mpi(["--restart", str(full)] + MPI_CHECKPOINTED, timeout=100)
     assert r.returncode == 2, r.stderr[-3000:]
     assert time.perf_counter() - t0 < 40
     assert "a run folder that still holds gauges.nc" in r.stderr and "timed out" not in r.stderr

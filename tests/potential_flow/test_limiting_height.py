@@ -24,7 +24,9 @@ def test_miche_rule_lies_above_it_at_intermediate_depth():
         1.0775, abs=1e-3)
 
 
-@pytest.mark.parametrize("length", [math.pi, 2 * math.pi, 4 * math.pi])
+# 10 s each on a slow machine: kh = 1 (the stream-function cases' depth) in CI, the others slow
+@pytest.mark.parametrize("length", [pytest.param(math.pi, marks=pytest.mark.slow), 2 * math.pi,
+                                    pytest.param(4 * math.pi, marks=pytest.mark.slow)])
 def test_raschii_converges_below_and_fails_above(length):
     """raschii's Fenton solver (N = 40) solves 95 % of the limit and fails at 101 %: the
     fit is where the stream-function solutions end."""
