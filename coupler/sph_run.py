@@ -96,7 +96,7 @@ def sph_outputs(driver: SPHDriver, scene, out: Path, target=None):
 
         writers.append((TimeInterval(interval), write_gauges))
 
-    write_tracks = None
+    track_writer = None   # (schedule, write) where sph.track_ids asks for tracks.nc
     if sph.track_ids:   # on the gauges' schedule; the file, not the model, keeps the paths
         tf = TimeSeriesFile(out / "tracks.nc", coords={"particle": np.arange(len(sph.track_ids))},
                             series={k: ("particle",) for k in TRACKS},
@@ -107,8 +107,8 @@ def sph_outputs(driver: SPHDriver, scene, out: Path, target=None):
             pos, vel = m.tracked_state()
             tf.append(t, x=pos[:, 0], z=pos[:, -1], u=vel[:, 0], w=vel[:, -1])
 
-        tracks_schedule = TimeInterval(interval)
-        writers.append((tracks_schedule, write_tracks))
+        track_writer = (TimeInterval(interval), write_tracks)
+        writers.append(track_writer)
 
     df = TimeSeriesFile(out / "sph_diagnostics.nc", coords={}, series={k: () for k in DIAG_SERIES}, attrs=attrs)
 
@@ -133,7 +133,8 @@ def sph_outputs(driver: SPHDriver, scene, out: Path, target=None):
         if interrupted(exc):
             return
         failed = [(snap_schedule, lambda t: write_snapshot(snaps, m, t)), (diag_schedule, lambda t: write_diag(mm, t))]
-        if write_tracks is not None:
+        if track_writer is not None:
+            tracks_schedule, write_tracks = track_writer
             failed.append((tracks_schedule, lambda t: write_tracks(mm, t)))
         for sched, write in failed:
             if sched.last_fired < m.time - sched.tol:

@@ -16,9 +16,11 @@ coupler/sph_run.py writes to sph_diagnostics.nc).
 """
 from __future__ import annotations
 
-from sph.inlet_geometry import buffer_width, build_flume, flume_layout  # noqa: F401
+from sph.inlet_geometry import buffer_width, build_flume, flume_layout
 from sph.inlet_u import InletU, InOutUPlus
 from sph.inlet_uw import InletUW
+
+__all__ = ["INLETS", "buffer_width", "build_flume", "flume_layout", "make_inlet"]
 
 INLETS = {"uw": InletUW, "u": InletU, "inout_u_plus": InOutUPlus}
 

@@ -58,12 +58,14 @@ def test_sph_files_are_stamped_with_their_output_times(tmp_path):
 
 
 def test_an_sph_stop_adds_its_failed_state_to_the_snapshots_and_diagnostics_only(tmp_path, capsys):
-    """A guard stops the run at step 1: particles.h5part and sph_diagnostics.nc get the failed
-    state at the stop time (rounded the same way), sph_gauges.nc ends on the last output time."""
+    """A guard stops the run at step 1: particles.h5part, sph_diagnostics.nc and tracks.nc get
+    the failed state at the stop time (rounded the same way), sph_gauges.nc ends on the last
+    output time."""
     out = tmp_path / "stop"
-    assert _sph(out, "run.duration=0.4", "sph.rho_max=1000.5") == 3
+    assert _sph(out, "run.duration=0.4", "sph.rho_max=1000.5", "sph.track_ids=[0]") == 3
     assert "SPH guard" in capsys.readouterr().err
     t_diag, t_snap = _times(out / "sph_diagnostics.nc"), _snapshot_times(out / "particles.h5part")
     assert _times(out / "sph_gauges.nc").tolist() == [0.0]
     assert t_diag.tolist() == t_snap and len(t_snap) == 2 and 0.0 < t_snap[1] < 0.01
+    assert _times(out / "tracks.nc").tolist() == t_snap
     assert t_snap[1] == float(f"{t_snap[1]:.12g}")
