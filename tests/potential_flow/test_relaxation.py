@@ -1,4 +1,5 @@
 """Relaxation zones: weights, target evaluation, and the stokes2 flume scene."""
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -152,6 +153,7 @@ def test_local_variance_ratio_follows_the_remaining_wave():
     assert np.all(dX <= 1.0 + 1e-12) and dX[-1] < dX[0]
 
 
+@lru_cache(maxsize=None)   # two tests share the Courant 0.5 run (CI time)
 def _absorption_reflection(courant: float, steps_per_period: float, periods: int = 24,
                            long_wave: bool = False) -> tuple[float, float]:
     """|R / I| of the first harmonic in a flat relaxation flume (kh = 1, H/L = 1.6e-3, 16 ppw,
