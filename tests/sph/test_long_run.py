@@ -4,7 +4,13 @@ With the former 4 m, 10 1/s damping zone the zone reflected 5 % of the wave, the
 sent it back, and the phase error at 0.5-1.5 L drifted by -2.9 ... -4.2 deg per 10 periods
 over 40 s at dp 0.04 (README, "Long runs"); with the scene's 6 m, 6 1/s zone it drifted by
 -0.3 ... -0.6 deg, about what the Stokes-drift level rise of the semi-closed tank alone
-gives (1 deg at 1.5 L by 40 s). The bounds below sit between the two."""
+gives (1 deg at 1.5 L by 40 s). The bounds below sit between the two.
+
+Session 22 (README, "Long runs and the analytic source's frame"): this test failed. The amplitude
+trend at 0.5 L was +1.69 points per 10 periods, with a standard error of 0.55 points from the
+period-to-period scatter. The buffer's surface layer was inside the kernel support of x0 from about
+25 s on, as the run's own advice said. This scene's 0.3 m buffer is narrower than the 0.45 m that
+the advice asks for 40 s, and no rerun at that width has been made yet."""
 from pathlib import Path
 
 import pytest
