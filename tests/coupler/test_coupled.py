@@ -255,8 +255,6 @@ def _compare_dirs(a: Path, b: Path, names=("sph_gauges.nc", "sph_diagnostics.nc"
 
 
 def _stopped_copy(full: Path, dest: Path, t_last: str) -> Path:
-    import shutil
-
     shutil.copytree(full, dest)
     for p in dest.glob(f"checkpoint_*_{t_last}*.h5"):
         p.unlink()
