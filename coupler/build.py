@@ -369,12 +369,15 @@ def buffer_advice(scene) -> list[str]:
     g = buffer_gap(scene)
     if g is None or g["needed_width"] <= g["width"]:
         return []
-    need = math.ceil(g["needed_width"] / 0.05 - 1e-9) * 0.05
+    # the buffer is whole lattice columns (round(W / dp), sph.inlet_geometry.buffer_columns),
+    # so the advised width is too: a 0.45 m asked for at dp 0.04 would build 0.44 m
+    dp = scene.sph.dp
+    need = math.ceil(g["needed_width"] / dp - 1e-9) * dp
     return [f"sph.buffer_width = {g['width']:.3g} m with run.duration = {scene.run.duration:g} s: Inlet UW creates "
             f"no particle, and the buffer's surface particles drift forward at {1e3 * g['surface_drift']:.1f} mm/s "
             f"(Stokes drift plus the source frame's current), leaving a gap at the buffer's upstream edge that "
             f"travels {g['travel']:.3f} m in {g['drift_time']:.0f} s and so comes within the kernel support "
-            f"({g['support']:.3f} m) of the interface; set sph.buffer_width >= {need:.2f} m or sph.refill = true"]
+            f"({g['support']:.3f} m) of the interface; set sph.buffer_width >= {need:.4g} m or sph.refill = true"]
 
 
 def damping_reflection_of(scene):

@@ -105,6 +105,25 @@ def test_check_advises_a_wider_buffer_when_the_drift_gap_reaches_the_interface(c
     assert buffer_gap(load_scene(scene, ["run.duration=100", "sph.refill=true"])) is None
 
 
+@pytest.mark.parametrize("dp, duration", [(0.04, 40.0), (0.02, 40.0), (0.04, 100.0), (0.03, 60.0)])
+def test_the_advised_buffer_width_silences_the_advice(dp, duration):
+    """The buffer is built from whole lattice columns, round(W / dp): the width the advice
+    names must survive that rounding (session 23: it said 0.45 m at dp 0.04, which builds
+    0.44 m, and the same advice came back)."""
+    from coupler.build import buffer_advice, buffer_gap
+    from coupler.scene import load_scene
+
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "stokes2_intermediate.toml")
+    sets = [f"sph.dp={dp}", f"run.duration={duration}"]
+    (line,) = buffer_advice(load_scene(scene, sets))
+    need = float(line.split("sph.buffer_width >= ")[1].split(" m")[0])
+    followed = load_scene(scene, sets + [f"sph.buffer_width={need}"])
+    assert buffer_advice(followed) == [], (need, line)
+    g = buffer_gap(followed)
+    assert g["width"] >= g["needed_width"]
+    assert need - g["needed_width"] < dp + 1e-9          # no more than one column to spare
+
+
 @pytest.mark.parametrize("sets, advised", [
     ([], False),                                                    # 10 periods
     (["run.duration=40"], True),                                    # 20 periods at H/dp 4
