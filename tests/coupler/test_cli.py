@@ -69,6 +69,11 @@ def test_check_advises_against_measured_inaccurate_wave_settings(capsys):
     assert "nu = alpha h c0 / 8 = 0.0066 m2/s" in line and "7.7 % at x = 7.845 m" in line
 
 
+def _advised_buffer_width(line: str) -> float:
+    """The width (m) a buffer-advice line asks for."""
+    return float(line.split("sph.buffer_width >= ")[1].split(" m")[0])
+
+
 def test_check_advises_a_wider_buffer_when_the_drift_gap_reaches_the_interface(capsys):
     """Inlet UW without refill: the surface drift u_SD(0) + U empties the buffer from its
     upstream edge. Against the closed forms (Kanehira et al. eq. 2; U = -M / h with
@@ -96,7 +101,7 @@ def test_check_advises_a_wider_buffer_when_the_drift_gap_reaches_the_interface(c
         # 50 periods at dp 0.02 also draw the circulation advice (next test)
         (line,) = [a for a in json.loads(capsys.readouterr().out)["advice"] if "circulation" not in a]
         assert "sph.buffer_width = 0.3 m" in line and "sph.refill = true" in line
-        need = float(line.split("sph.buffer_width >= ")[1].split(" m")[0])
+        need = _advised_buffer_width(line)
         assert need >= u_surface * 98.0 + 0.085 - 1e-9
     sets = ["run.duration=100", "sph.analytic_frame=zero_mass_flux", "sph.buffer_width=0.6",
             "sph.buffer_density=wave_gradient"]
@@ -116,7 +121,7 @@ def test_the_advised_buffer_width_silences_the_advice(dp, duration):
     scene = str(Path(__file__).resolve().parents[2] / "configs" / "stokes2_intermediate.toml")
     sets = [f"sph.dp={dp}", f"run.duration={duration}"]
     (line,) = buffer_advice(load_scene(scene, sets))
-    need = float(line.split("sph.buffer_width >= ")[1].split(" m")[0])
+    need = _advised_buffer_width(line)
     followed = load_scene(scene, sets + [f"sph.buffer_width={need}"])
     assert buffer_advice(followed) == [], (need, line)
     g = buffer_gap(followed)
