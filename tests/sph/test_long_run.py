@@ -47,7 +47,7 @@ def check_no_growing_error(run_dir: Path) -> list[str]:
 @pytest.mark.slow
 def test_reference_case_40s_errors_do_not_grow(tmp_path):
     """dp 0.04, 40 s (20 periods), Inlet UW, analytic source, 0.48 m buffer: 15 minutes on 2 cores
-    of a fast machine, 80 minutes on the slow one of sessions 20-23."""
+    of a fast machine, 70-80 minutes on the slow one of sessions 20-24 (passed in 4207 s, session 24)."""
     from coupler.build import buffer_advice
     from coupler.cli import main
     from coupler.scene import load_scene
