@@ -52,7 +52,7 @@ def test_reference_case_40s_errors_do_not_grow(tmp_path):
     from coupler.cli import main
     from coupler.scene import load_scene
 
-    scene = "configs/stokes2_intermediate.toml"
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "stokes2_intermediate.toml")
     sets = ["sph.dp=0.04", "run.duration=40.0", "sph.output_interval=10.0", f"sph.buffer_width={BUFFER_WIDTH}"]
     assert buffer_advice(load_scene(scene, sets)) == [], "the buffer's gap would reach x0: widen BUFFER_WIDTH"
     out = tmp_path / "long"
