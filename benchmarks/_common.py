@@ -53,15 +53,18 @@ def write_scene(data: dict, path: Path) -> Path:
     return path
 
 
-def run_cli(args: list[str], mpi: int = 0, timeout: float | None = None, env: dict | None = None) -> dict:
-    """Run ``wavecouple ARGS`` (under ``mpiexec -n MPI`` when MPI > 0); wall time and output."""
+def run_cli(args: list[str], mpi: int = 0, timeout: float | None = None, env: dict | None = None,
+            whole_stdout: bool = False) -> dict:
+    """Run ``wavecouple ARGS`` (under ``mpiexec -n MPI`` when MPI > 0); wall time and output
+    (the last 4000 characters of each stream, or all of stdout with ``whole_stdout``: a JSON
+    report to parse)."""
     cmd = [str(BIN / "wavecouple")] + args
     if mpi:
         cmd = [str(BIN / "mpiexec"), "-n", str(mpi)] + cmd
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env={**os.environ, **(env or {})})
     return {"cmd": " ".join(cmd), "rc": r.returncode, "wall_s": time.perf_counter() - t0,
-            "stdout": r.stdout[-4000:], "stderr": r.stderr[-4000:]}
+            "stdout": r.stdout if whole_stdout else r.stdout[-4000:], "stderr": r.stderr[-4000:]}
 
 
 def source_version() -> str | None:

@@ -14,6 +14,11 @@ their ratio, and writes ``benchmarks/results/check_estimates.json``.
 analytic-source Inlet UW flume at dp 0.04, and the coupled main-job scene in one process
 with its SPH started at t = 0. Writes ``benchmarks/results/check_estimates_sph.json``.
 The constants live in ``coupler/cost.py``; they are meant to hold within a factor of two.
+
+Both tables also give ``check --measure``'s estimate (``probe_s``, ``coupler/measure.py``: a
+short probe of the scene's own steps and writers on this machine) and its ratio to the same
+median: for the far field a whole process, of which the probe leaves out the start-up (imports,
+about 1.5 s); for the SPH the loop alone, as the probe's steps and writers are.
 """
 from __future__ import annotations
 
@@ -35,10 +40,11 @@ SPECTRAL = {"run": {"duration": 20.0, "output_interval": 0.1, "progress": False}
 
 
 def measure(scene: Path, repeat: int, out: Path) -> dict:
-    chk = run_cli(["check", str(scene), "--json"])
+    chk = run_cli(["check", str(scene), "--json", "--measure"], whole_stdout=True)
     if chk["rc"] != 0:
         raise SystemExit(f"check failed on {scene}: {chk['stderr']}")
     ff = json.loads(chk["stdout"])["farfield"]
+    probe = ff["measured"]["wall_s"]
     walls = []
     for i in range(repeat):
         r = run_cli(["run", str(scene), "--out", str(out / f"{scene.stem}_{i}"), "--quiet"])
@@ -47,7 +53,7 @@ def measure(scene: Path, repeat: int, out: Path) -> dict:
         walls.append(r["wall_s"])
     med = statistics.median(walls)
     return dict(scene=scene.stem, points=ff["points"], steps=ff["steps"], estimate_s=ff["wall_s"],
-                measured_s=walls, median_s=med, ratio=ff["wall_s"] / med)
+                measured_s=walls, median_s=med, ratio=ff["wall_s"] / med, probe_s=probe, probe_ratio=probe / med)
 
 
 # (scene, --set overrides): a few thousand steps each, so that a repeat takes about a minute
@@ -59,10 +65,11 @@ SPH_CASES = (("dam_break", ["run.duration=0.3"]),
 def measure_sph(name: str, sets: list[str], repeat: int, out: Path) -> dict:
     scene = ROOT / "configs" / f"{name}.toml"
     flags = [a for kv in sets for a in ("--set", kv)]
-    chk = run_cli(["check", str(scene), "--json", *flags])
+    chk = run_cli(["check", str(scene), "--json", "--measure", *flags], whole_stdout=True)
     if chk["rc"] != 0:
         raise SystemExit(f"check failed on {scene}: {chk['stderr']}")
     est = json.loads(chk["stdout"])["sph"]
+    probe = est["measured"]["wall_s"] - est["measured"]["build_s"]   # the loop's part, as run_info's
     walls, steps = [], []
     for i in range(repeat):
         run_dir = out / f"{name}_{i}"
@@ -75,7 +82,7 @@ def measure_sph(name: str, sets: list[str], repeat: int, out: Path) -> dict:
     med = statistics.median(walls)
     return dict(scene=name, set=sets, particles=est["particles"]["total"], steps_estimate=est["steps"],
                 steps=steps, estimate_s=est["wall_s"], measured_s=walls, median_s=med,
-                ratio=est["wall_s"] / med)
+                ratio=est["wall_s"] / med, probe_s=probe, probe_ratio=probe / med)
 
 
 def main(argv=None) -> int:
@@ -94,7 +101,8 @@ def main(argv=None) -> int:
         tmp = Path(tempfile.mkdtemp(prefix="wc_estimates_sph_"))
         rows = [measure_sph(name, sets, args.repeat, tmp) for name, sets in SPH_CASES]
         print_table(rows, [("scene", "{}"), ("particles", "{:d}"), ("steps_estimate", "{:d}"),
-                           ("estimate_s", "{:.1f}"), ("median_s", "{:.1f}"), ("ratio", "{:.2f}")])
+                           ("estimate_s", "{:.1f}"), ("median_s", "{:.1f}"), ("ratio", "{:.2f}"),
+                           ("probe_s", "{:.1f}"), ("probe_ratio", "{:.2f}")])
         print(f"wrote {write_json('check_estimates_sph', {'repeat': args.repeat, 'rows': rows})}")
         return 0
     if args.scene:
@@ -116,7 +124,8 @@ def main(argv=None) -> int:
         scenes.append(write_scene(SPECTRAL, tmp / "periodic_fenton_spectral_64ppw.toml"))
     rows = [measure(s, args.repeat, tmp) for s in scenes]
     print_table(rows, [("scene", "{}"), ("points", "{:d}"), ("steps", "{:d}"), ("estimate_s", "{:.2f}"),
-                       ("median_s", "{:.2f}"), ("ratio", "{:.2f}")])
+                       ("median_s", "{:.2f}"), ("ratio", "{:.2f}"), ("probe_s", "{:.2f}"),
+                       ("probe_ratio", "{:.2f}")])
     print(f"wrote {write_json('check_estimates', {'repeat': args.repeat, 'rows': rows})}")
     return 0
 

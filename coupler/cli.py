@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
 
+from coupler.measure import BUDGET_S, MIN_STEPS
 from coupler.schema import ABSENT, SceneError
 
 from coupler.exit_codes import (EXIT_BAD_INPUT, EXIT_STOPPED, forget_signals, handle_signals, interruption,
@@ -76,6 +78,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help=_SET_HELP)
     c.add_argument("--json", action="store_true", help="machine-readable output")
+    c.add_argument("--measure", action="store_true",
+                   help=f"also build the scene's models, time their steps on this machine ({BUDGET_S:g} s a part, at "
+                        f"least {MIN_STEPS} steps; a first run after an install compiles numba's kernels first) and "
+                        "estimate the wall time from those (its output files go to a scratch folder, removed after)")
+    c.add_argument("--measure-seconds", type=float, default=None, metavar="SECONDS",
+                   help="--measure, timing each part for SECONDS instead (a longer probe, a steadier median)")
     c.add_argument("--tolerance", action="append", default=[], metavar="METRIC=VALUE",
                    help="suggest measured settings that meet a tolerance (repeatable), those measured with the "
                         "scene's kind of wave source first, each group cheapest first in core-seconds: "
@@ -193,6 +201,8 @@ def cmd_check(args) -> int:
     from coupler.build import advice, damping_reflection_of, plan
     from coupler.cost import PROCESS_BASE_MB, farfield_cost, first_run_compile_s, sph_cost
 
+    if args.measure_seconds is not None and not 0 < args.measure_seconds < math.inf:
+        raise SceneError("--measure-seconds", args.measure_seconds, "a finite number of seconds > 0")
     scene = _load(args)
     refl = damping_reflection_of(scene)
     report = {"scene": scene.to_dict(), "builds": plan(scene), "advice": advice(scene, refl),
@@ -202,6 +212,13 @@ def cmd_check(args) -> int:
     if scene.sph is not None:
         report["sph"] = sph_cost(scene)
         report["sph"]["damping_reflection"] = None if refl is None else refl.coefficient
+    if args.measure or args.measure_seconds is not None:
+        try:
+            _measure(scene, report, BUDGET_S if args.measure_seconds is None else args.measure_seconds)
+        except Exception as exc:   # a guard or an instability within the probe's few steps
+            if stopped(exc):
+                return _fail(f"--measure: the probe stopped, as the run would: {exc}", EXIT_STOPPED)
+            raise
     if args.tolerance:
         from coupler.tolerance import suggest
 
@@ -257,6 +274,8 @@ def cmd_check(args) -> int:
               f"{f['steps']} steps")
         print(f"  expected wall time ~{f['wall_s']:.1f} s, memory ~{f['memory_mb']:.0f} MB "
               f"(+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
+        if "measured" in f:
+            print(f"  {_measured_line(f['measured'], f['wall_s'])}")
         if scene.sph is not None and scene.coupling is not None and scene.coupling.transport != "file":
             from coupler.coupled import exchange_interval
 
@@ -270,9 +289,14 @@ def cmd_check(args) -> int:
         span = f" from t = {s['start_s']:.1f} s" if s["start_s"] > 0 else ""
         print(f"  dt ~{s['dt']:.3g} s, ~{s['steps']} steps{span}, expected wall time ~{s['wall_s']:.0f} s "
               f"on {s['threads']} thread{'s' if s['threads'] > 1 else ''}, memory ~{s['memory_mb']:.0f} MB (+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
+        if "measured" in s:
+            print(f"  {_measured_line(s['measured'], s['wall_s'])}")
         if s["damping_reflection"] is not None:
             print(f"  damping zone reflects ~{100 * s['damping_reflection']:.1f} % of the wave amplitude "
                   "(linear theory)")
+    if "measured_job_s" in report:
+        print(f"measured on this machine: the job takes ~{report['measured_job_s']:.0f} s of wall time "
+              f"({_JOB_SUM[report['measured_job_sum']]}; the process's start-up not included)")
     if report["compile_s"]:
         print(f"first run: numba's cache holds no compiled kernels yet, so this run also compiles them "
               f"(~{report['compile_s']:.0f} s more, once)")
@@ -281,6 +305,38 @@ def cmd_check(args) -> int:
     for line in report.get("suggestions", []):
         print(f"suggestion: {line}")
     return 0
+
+
+_JOB_SUM = {"max": "two MPI ranks side by side: the slower part sets the pace",
+            "sum": "one process: the parts' times added", "one": "its one part"}
+
+
+def _measure(scene, report, budget_s: float) -> None:
+    """``check --measure``: each part's probe (:mod:`coupler.measure`) under report[part]["measured"],
+    and the job's total under report["measured_job_s"]."""
+    from coupler.cost import run_threads
+    from coupler.measure import measure_farfield, measure_sph, whole_job_s
+
+    ff = sp = None
+    if "farfield" in report and (scene.sph is None or scene.coupling is None
+                                 or scene.coupling.transport != "file"):
+        print(f"measure: timing the far field's steps ({budget_s:g} s)", file=sys.stderr)   # information
+        ff = report["farfield"]["measured"] = measure_farfield(scene, report["farfield"]["steps"], budget_s)
+    if "sph" in report:
+        print(f"measure: timing the SPH steps ({budget_s:g} s)", file=sys.stderr)
+        span = scene.run.duration - report["sph"]["start_s"]
+        sp = report["sph"]["measured"] = measure_sph(scene, report["sph"]["steps"], run_threads(scene), span,
+                                                     budget_s)
+    report["measured_job_s"] = whole_job_s(scene, ff, sp)
+    mpi = scene.coupling is not None and scene.coupling.transport == "mpi"
+    report["measured_job_sum"] = "one" if ff is None or sp is None else "max" if mpi else "sum"
+
+
+def _measured_line(m: dict, estimate_s: float) -> str:
+    return (f"measured: {1e3 * m['step_s']:.3g} ms a step (median of {m['steps_timed']} after "
+            f"{m['warmup_steps']} warm-up steps of {m['warmup_s']:.2g} s), build {m['build_s']:.2g} s, "
+            f"outputs {m['outputs_s']:.2g} s ({m['output_calls']} writes): ~{m['wall_s']:.0f} s on this "
+            f"machine, {m['wall_s'] / estimate_s:.2g} x the estimate above")
 
 
 def output_folder(text: str | None, scene_name: str) -> Path:

@@ -2,7 +2,10 @@
 
 The throughput constants are calibrated on this project's benchmarks
 (``benchmarks/farfield_tradeoff.py``, ``benchmarks/sph_throughput.py``) on a
-2-core machine; they are estimates, quoted with a factor-of-two uncertainty.
+2-core machine; they are estimates, quoted with a factor-of-two uncertainty on that machine. They
+do not measure the machine they run on (a slower one took 5.6-6.6x the SPH estimates, README
+"Performance"): ``wavecouple check --measure`` times the scene's own steps there
+(:mod:`coupler.measure`).
 """
 from __future__ import annotations
 
