@@ -42,9 +42,9 @@ def test_probe_reports_the_median_step():
     assert p["steps_timed"] == 7 and p["step_s"] < 0.01 and p["mean_step_s"] > 0.005
 
 
-def _check(tmp_path, capsys, scene, sets):
+def _check(tmp_path, capsys, scene, sets, seconds=0.2):
     flags = [a for kv in sets for a in ("--set", kv)]
-    assert main(["check", str(scene), "--json", "--measure-seconds", "0.5", *flags]) == 0
+    assert main(["check", str(scene), "--json", "--measure-seconds", str(seconds), *flags]) == 0
     return json.loads(capsys.readouterr().out)
 
 
@@ -58,12 +58,12 @@ def _run_info(tmp_path, scene, sets):
 def test_measured_farfield_step_is_the_runs(tmp_path, capsys, monkeypatch):
     """The far field's probe (steps and writers) against the run's own time loop
     (run_info.json: the loop's wall time, outputs included), a second later on the same
-    machine. Three runs of this test read 0.84-0.90 (the SPH one's 0.90-1.08); the bound is a
+    machine. Five runs of this test read 0.84-1.38 (the SPH one's 0.89-1.08); the bound is a
     factor of three either way, as this machine's step time alone swings 2.5x over seconds
     (coupler.measure)."""
     monkeypatch.chdir(tmp_path)
     scene, sets = CONFIGS / "farfield_stokes2.toml", ["run.duration=10.0"]
-    r = _check(tmp_path, capsys, scene, sets)
+    r = _check(tmp_path, capsys, scene, sets, seconds=0.5)
     m = r["farfield"]["measured"]
     assert m["steps"] == r["farfield"]["steps"] and m["steps_timed"] >= 5
     assert m["wall_s"] == pytest.approx(m["build_s"] + m["steps"] * m["step_s"] + m["outputs_s"])
@@ -81,8 +81,8 @@ def test_measured_sph_step_is_the_runs(tmp_path, capsys, monkeypatch):
     against the SPH loop of the same scene (run_info.json), within a factor of three (see above)."""
     monkeypatch.chdir(tmp_path)
     scene = CONFIGS / "stokes2_intermediate.toml"
-    sets = ["sph.dp=0.05", "run.duration=0.05", "run.threads=1"]
-    r = _check(tmp_path, capsys, scene, sets)
+    sets = ["sph.dp=0.05", "run.duration=0.02", "run.threads=1"]
+    r = _check(tmp_path, capsys, scene, sets, seconds=0.5)
     m = r["sph"]["measured"]
     assert m["threads"] == 1 and m["particles"] == r["sph"]["particles"]["total"]
     assert m["wall_s"] == pytest.approx(m["build_s"] + m["steps"] * m["step_s"] + m["outputs_s"])
