@@ -4,7 +4,7 @@
 throughput constants calibrated on one machine; on a slower one it can be several times
 low (README, "Performance": 5.6-6.6x for the SPH on a 2.0 GHz VM). The probe here builds
 the models the run builds, steps each for a short budget after two warm-up steps (numba's
-kernels load, or compile on a first run, in those), times one call of each output writer,
+kernels load, or compile on a first run, in those), times three calls of each output writer,
 and scales both to the run::
 
     wall ~ build + steps x median(step) + sum over writers of calls x median(call)
@@ -21,15 +21,17 @@ run went from 6.8 to 16.8 ms and back, and the same probe repeated a minute apar
 5.5 ms on ``farfield_stokes2``. ``benchmarks/check_estimates.py`` compares the probe with the
 runs (``probe_ratio``).
 
-The probe's output files go to a scratch folder that is removed afterwards. The SPH inlet is fed from the scene's wave through raschii
-(an analytic source) whatever the scene's transport, except for a kinematics file, which is
-read as the run reads it: the far field is timed on its own, and each part's cost is that of
-its own steps.
+The probe's output files go to a scratch folder that is removed afterwards. The SPH inlet is
+fed from the scene's wave through raschii (an analytic source) whatever the scene's transport,
+except for a kinematics file, which is read as the run reads it: the far field is timed on its
+own, and each part's cost is that of its own steps.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import statistics
+import tempfile
 import time
 from pathlib import Path
 
@@ -85,22 +87,17 @@ def _scaled(probe: dict, build_s: float, steps: int, outputs: dict) -> dict:
                                   wall_s=build_s + steps * probe["step_s"] + outputs["outputs_s"])
 
 
+@contextlib.contextmanager
 def _scratch():
-    """A scratch folder for the probe's output files, emptied and removed afterwards (their
-    pending records are written first, so that nothing later writes into a removed folder)."""
-    import contextlib
-    import tempfile
+    """A scratch folder for the probe's output files, removed afterwards (their pending records
+    are written first, so that no later flush writes into a removed folder)."""
+    from coupler.output.netcdf import flush_all
 
-    @contextlib.contextmanager
-    def folder():
-        from coupler.output.netcdf import flush_all
-
-        with tempfile.TemporaryDirectory(prefix="wavecouple-measure-") as tmp:
-            try:
-                yield Path(tmp)
-            finally:
-                flush_all()
-    return folder()
+    with tempfile.TemporaryDirectory(prefix="wavecouple-measure-") as tmp:
+        try:
+            yield Path(tmp)
+        finally:
+            flush_all()
 
 
 def fill_with_wave(model, ramp_periods: float) -> None:
@@ -160,7 +157,7 @@ def measure_sph(scene, steps: int, threads: int, span_s: float, budget_s: float 
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        with _scratch() as tmp:
+        with _scratch() as tmp, contextlib.ExitStack() as stack:
             t0 = time.perf_counter()
             target = None
             if scene.sph.inlet != "none":
@@ -168,7 +165,10 @@ def measure_sph(scene, steps: int, threads: int, span_s: float, budget_s: float 
                 from sph.inlets import build_flume
 
                 model = build_flume(scene.sph)
-                target, _, _ = attach_inlet(scene, model, None, source=_probe_source(scene))
+                source = _probe_source(scene)
+                if hasattr(source, "close"):   # a kinematics file
+                    stack.callback(source.close)
+                target, _, _ = attach_inlet(scene, model, None, source=source)
             else:
                 from sph.model import SPHModel
 
