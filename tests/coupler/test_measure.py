@@ -28,21 +28,21 @@ def test_probe_times_min_steps_and_never_more_than_the_run(run_steps, budget, ti
 
 
 def test_probe_reports_the_median_step():
+    """One slow timed step (the first after the warm-up) moves the mean, not the median."""
     import time
 
-    slow = iter([0.05] + [0.0] * 100)   # one slow timed step must not move the median
+    calls = []
 
     def step():
-        time.sleep(next(slow, 0.0))
+        calls.append(1)
+        if len(calls) == WARMUP_STEPS + 1:
+            time.sleep(0.05)
 
-    p = time_steps(lambda: None, 10, budget_s=0.0)   # warm-up on a no-op, then the probe proper
-    assert p["step_s"] < 1e-3
-    calls = iter(range(100))
-    p = time_steps(lambda: (next(calls) == WARMUP_STEPS and step()) or None, 100, budget_s=0.0, min_steps=7)
-    assert p["steps_timed"] == 7 and p["step_s"] < 0.01 and p["mean_step_s"] > 0.005
+    p = time_steps(step, 100, budget_s=0.0, min_steps=7)
+    assert p["steps_timed"] == 7 and p["step_s"] < 1e-3 and p["mean_step_s"] > 0.005   # mean ~7 ms
 
 
-def _check(tmp_path, capsys, scene, sets, seconds=0.2):
+def _check(capsys, scene, sets, seconds=0.2):
     flags = [a for kv in sets for a in ("--set", kv)]
     assert main(["check", str(scene), "--json", "--measure-seconds", str(seconds), *flags]) == 0
     return json.loads(capsys.readouterr().out)
@@ -63,7 +63,7 @@ def test_measured_farfield_step_is_the_runs(tmp_path, capsys, monkeypatch):
     (coupler.measure)."""
     monkeypatch.chdir(tmp_path)
     scene, sets = CONFIGS / "farfield_stokes2.toml", ["run.duration=10.0"]
-    r = _check(tmp_path, capsys, scene, sets, seconds=0.5)
+    r = _check(capsys, scene, sets, seconds=0.5)
     m = r["farfield"]["measured"]
     assert m["steps"] == r["farfield"]["steps"] and m["steps_timed"] >= 5
     assert m["wall_s"] == pytest.approx(m["build_s"] + m["steps"] * m["step_s"] + m["outputs_s"])
@@ -82,7 +82,7 @@ def test_measured_sph_step_is_the_runs(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     scene = CONFIGS / "stokes2_intermediate.toml"
     sets = ["sph.dp=0.05", "run.duration=0.02", "run.threads=1"]
-    r = _check(tmp_path, capsys, scene, sets, seconds=0.5)
+    r = _check(capsys, scene, sets, seconds=0.5)
     m = r["sph"]["measured"]
     assert m["threads"] == 1 and m["particles"] == r["sph"]["particles"]["total"]
     assert m["wall_s"] == pytest.approx(m["build_s"] + m["steps"] * m["step_s"] + m["outputs_s"])
@@ -95,10 +95,10 @@ def test_measured_sph_step_is_the_runs(tmp_path, capsys, monkeypatch):
 def test_mpi_job_is_paced_by_its_slower_rank(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     sets = ["sph.dp=0.07", "run.duration=4.0", "coupling.transport=mpi"]
-    r = _check(tmp_path, capsys, CONFIGS / "coupled_stokes2.toml", sets)
+    r = _check(capsys, CONFIGS / "coupled_stokes2.toml", sets)
     ff, sp = r["farfield"]["measured"]["wall_s"], r["sph"]["measured"]["wall_s"]
     assert r["measured_job_s"] == pytest.approx(max(ff, sp)) and r["measured_job_sum"] == "max"
-    r = _check(tmp_path, capsys, CONFIGS / "coupled_stokes2.toml", sets[:2])
+    r = _check(capsys, CONFIGS / "coupled_stokes2.toml", sets[:2])
     assert r["measured_job_sum"] == "sum"
     assert r["measured_job_s"] == pytest.approx(r["farfield"]["measured"]["wall_s"]
                                                 + r["sph"]["measured"]["wall_s"])
@@ -150,6 +150,6 @@ def test_file_transport_times_the_sph_alone_from_the_file(tmp_path, capsys, monk
     zero = np.zeros((g.x.size, g.z.size))
     write_kinematics(path, [InterfaceFrame(t, g.x, g.z, np.zeros(g.x.size), zero, zero, np.zeros(g.x.size),
                                            np.zeros(g.x.size)) for t in np.arange(0.0, 0.31, 0.05)])
-    r = _check(tmp_path, capsys, scene, sets)
+    r = _check(capsys, scene, sets)
     assert "measured" not in r["farfield"] and r["measured_job_sum"] == "one"
     assert r["measured_job_s"] == pytest.approx(r["sph"]["measured"]["wall_s"])
