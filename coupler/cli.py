@@ -314,16 +314,22 @@ _JOB_SUM = {"max": "two MPI ranks side by side: the slower part sets the pace",
 def _measure(scene, report, budget_s: float) -> None:
     """``check --measure``: each part's probe (:mod:`coupler.measure`) under report[part]["measured"],
     and the job's total under report["measured_job_s"]."""
-    from coupler.cost import run_threads
+    from coupler.cost import COMPILE_S, numba_cache_present, run_threads
     from coupler.measure import measure_farfield, measure_sph, whole_job_s
+
+    def announce(part: str, package: str) -> None:   # information, not a problem: no "wavecouple:" prefix
+        first = ("" if numba_cache_present(package) else
+                 f", after numba compiles its kernels: an empty cache, ~{COMPILE_S[package]:g} s on the calibration "
+                 "machine, several times that on a slow one")
+        print(f"measure: timing {part} ({budget_s:g} s{first})", file=sys.stderr)
 
     ff = sp = None
     if "farfield" in report and (scene.sph is None or scene.coupling is None
                                  or scene.coupling.transport != "file"):
-        print(f"measure: timing the far field's steps ({budget_s:g} s)", file=sys.stderr)   # information
+        announce("the far field's steps", "potential_flow")
         ff = report["farfield"]["measured"] = measure_farfield(scene, report["farfield"]["steps"], budget_s)
     if "sph" in report:
-        print(f"measure: timing the SPH steps ({budget_s:g} s)", file=sys.stderr)
+        announce("the SPH steps", "sph")
         span = scene.run.duration - report["sph"]["start_s"]
         sp = report["sph"]["measured"] = measure_sph(scene, report["sph"]["steps"], run_threads(scene), span,
                                                      budget_s)

@@ -153,3 +153,20 @@ def test_file_transport_times_the_sph_alone_from_the_file(tmp_path, capsys, monk
     r = _check(capsys, scene, sets)
     assert "measured" not in r["farfield"] and r["measured_job_sum"] == "one"
     assert r["measured_job_s"] == pytest.approx(r["sph"]["measured"]["wall_s"])
+
+
+def test_an_empty_numba_cache_is_announced(tmp_path, capsys, monkeypatch):
+    """Where numba's cache holds no kernels of the package (NUMBA_CACHE_DIR empty: what check's
+    compile_s reads), the probe says that it compiles them first; with the cache, it does not."""
+    monkeypatch.chdir(tmp_path)
+    args = ["check", str(CONFIGS / "farfield_streamfunction.toml"), "--measure-seconds", "0.2",
+            "--set", "run.duration=0.5"]
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))
+    assert main(args) == 0
+    assert "after numba compiles its kernels" in capsys.readouterr().err
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    from coupler.cost import numba_cache_present
+
+    if numba_cache_present("potential_flow"):   # the package's own __pycache__ holds them
+        assert main(args) == 0
+        assert "after numba compiles" not in capsys.readouterr().err
