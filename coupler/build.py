@@ -14,11 +14,18 @@ from pathlib import Path
 import numpy as np
 
 
+def builds_farfield(scene) -> bool:
+    """Whether a run of the scene builds its far field: a ``[farfield]`` alone, or one that feeds
+    the SPH in-process or over MPI (not where the SPH reads a kinematics file instead)."""
+    transport = scene.coupling.transport if scene.coupling is not None else None
+    return scene.farfield is not None and (scene.sph is None or transport in (None, "inprocess", "mpi"))
+
+
 def plan(scene) -> list[str]:
     """Human-readable lines: what will be built and why."""
     lines = []
     transport = scene.coupling.transport if scene.coupling is not None else None
-    if scene.farfield is not None and (scene.sph is None or transport in (None, "inprocess", "mpi")):
+    if builds_farfield(scene):
         feeds = scene.sph is not None and scene.sph.inlet != "none"
         why = "[farfield] present" + (f", kinematics for the SPH inlet ({transport or 'inprocess'})" if feeds else "")
         lines.append(f"far field (potential flow, {scene.farfield.boundary}): {why}")

@@ -314,6 +314,7 @@ _JOB_SUM = {"max": "two MPI ranks side by side: the slower part sets the pace",
 def _measure(scene, report, budget_s: float) -> None:
     """``check --measure``: each part's probe (:mod:`coupler.measure`) under report[part]["measured"],
     and the job's total under report["measured_job_s"]."""
+    from coupler.build import builds_farfield
     from coupler.cost import COMPILE_S, numba_cache_present, run_threads
     from coupler.measure import measure_farfield, measure_sph, whole_job_s
 
@@ -324,18 +325,16 @@ def _measure(scene, report, budget_s: float) -> None:
         print(f"measure: timing {part} ({budget_s:g} s{first})", file=sys.stderr)
 
     ff = sp = None
-    if "farfield" in report and (scene.sph is None or scene.coupling is None
-                                 or scene.coupling.transport != "file"):
+    if builds_farfield(scene):
         announce("the far field's steps", "potential_flow")
         ff = report["farfield"]["measured"] = measure_farfield(scene, report["farfield"]["steps"], budget_s)
     if "sph" in report:
         announce("the SPH steps", "sph")
         span = scene.run.duration - report["sph"]["start_s"]
+        dt = report["farfield"]["dt"] if "farfield" in report else None
         sp = report["sph"]["measured"] = measure_sph(scene, report["sph"]["steps"], run_threads(scene), span,
-                                                     budget_s)
-    report["measured_job_s"] = whole_job_s(scene, ff, sp)
-    mpi = scene.coupling is not None and scene.coupling.transport == "mpi"
-    report["measured_job_sum"] = "one" if ff is None or sp is None else "max" if mpi else "sum"
+                                                     budget_s, farfield_dt=dt)
+    report["measured_job_s"], report["measured_job_sum"] = whole_job_s(scene, ff, sp)
 
 
 def _measured_line(m: dict, estimate_s: float) -> str:

@@ -188,6 +188,13 @@ def check_kinematics_file(scene) -> None:
                          f"eta = {crest:.4g} m")
 
 
+def analytic_source(scene, grid: InterfaceGrid, farfield_dt: float | None = None) -> AnalyticSource:
+    """The scene's wave through raschii on ``grid``, ramped in over ``sph.ramp_periods``, with
+    frames every :func:`exchange_interval` (``farfield_dt``: the step a far field would take)."""
+    wave = target_wave(scene)
+    return AnalyticSource(wave, grid, exchange_interval(scene, farfield_dt), ramp=scene.sph.ramp_periods * wave.period)
+
+
 def make_source(scene, out: Path | None, grid: InterfaceGrid):
     """The kinematics source the scene asks for (analytic, file, in-process)."""
     transport = scene.coupling.transport if scene.coupling is not None else None
@@ -195,8 +202,7 @@ def make_source(scene, out: Path | None, grid: InterfaceGrid):
         check_kinematics_file(scene)
         return FileSource(scene.coupling.file)
     if scene.farfield is None:
-        ramp = scene.sph.ramp_periods * target_wave(scene).period
-        return AnalyticSource(target_wave(scene), grid, exchange_interval(scene), ramp=ramp)
+        return analytic_source(scene, grid)
     model, writers = build_farfield_for_coupling(scene, out)
     stepped = FarfieldWithOutputs(model, writers)
     return InProcessSource(stepped, grid, exchange_interval(scene, model.dt))

@@ -131,25 +131,25 @@ def measure_farfield(scene, steps: int, budget_s: float = BUDGET_S) -> dict:
     return _scaled(probe, build_s, steps, outputs)
 
 
-def _probe_source(scene):
+def _probe_source(scene, farfield_dt: float | None):
     """The kinematics source of the probe's inlet: the kinematics file where the scene reads one,
-    else the scene's wave through raschii, ramped in as an analytic-source run ramps it."""
-    from coupler.coupled import exchange_interval, interface_grid_for, make_source, target_wave
-    from coupler.cost import farfield_cost
-    from coupler.sources import AnalyticSource
+    else the scene's wave through raschii, ramped in as an analytic-source run ramps it, with
+    frames as often as the far field's (``farfield_dt``) would come."""
+    from coupler.coupled import analytic_source, interface_grid_for, make_source
 
     grid = interface_grid_for(scene)
     if scene.coupling is not None and scene.coupling.transport == "file":
         return make_source(scene, None, grid)
-    dt = farfield_cost(scene)["dt"] if scene.farfield is not None else None
-    wave = target_wave(scene)
-    return AnalyticSource(wave, grid, exchange_interval(scene, dt), ramp=scene.sph.ramp_periods * wave.period)
+    return analytic_source(scene, grid, farfield_dt)
 
 
-def measure_sph(scene, steps: int, threads: int, span_s: float, budget_s: float = BUDGET_S) -> dict:
+def measure_sph(scene, steps: int, threads: int, span_s: float, budget_s: float = BUDGET_S,
+                farfield_dt: float | None = None) -> dict:
     """Build the SPH model as the run does (a flume with its inlet, or a tank), with its output
     files in a scratch folder, and time its steps on ``threads`` numba threads (the run's,
-    :func:`coupler.cost.run_threads`) and its writers over the ``span_s`` seconds it runs."""
+    :func:`coupler.cost.run_threads`) and its writers over the ``span_s`` seconds it runs.
+    ``farfield_dt``: the far field's step (``coupler.cost.farfield_cost``), which sets how often
+    a far field hands the inlet a frame."""
     import numba
 
     from coupler.sph_run import SPHDriver, sph_outputs
@@ -165,7 +165,7 @@ def measure_sph(scene, steps: int, threads: int, span_s: float, budget_s: float 
                 from sph.inlets import build_flume
 
                 model = build_flume(scene.sph)
-                source = _probe_source(scene)
+                source = _probe_source(scene, farfield_dt)
                 if hasattr(source, "close"):   # a kinematics file
                     stack.callback(source.close)
                 target, _, _ = attach_inlet(scene, model, None, source=source)
@@ -183,9 +183,13 @@ def measure_sph(scene, steps: int, threads: int, span_s: float, budget_s: float 
     return _scaled(probe, build_s, steps, outputs) | dict(threads=threads, particles=int(model.particles.n))
 
 
-def whole_job_s(scene, farfield: dict | None, sph: dict | None) -> float:
-    """The job's wall time from the parts' measured ones: two MPI ranks step side by side
-    (the slower one sets the pace), one process steps one part after the other."""
+def whole_job_s(scene, farfield: dict | None, sph: dict | None) -> tuple[float, str]:
+    """The job's wall time from the parts' measured ones, and how they combine: two MPI ranks
+    step side by side ("max": the slower one sets the pace), one process steps one part after
+    the other ("sum"); "one" where a single part was measured."""
     parts = [p["wall_s"] for p in (farfield, sph) if p is not None]
-    mpi = scene.coupling is not None and scene.coupling.transport == "mpi"
-    return max(parts) if mpi else math.fsum(parts)
+    if len(parts) == 1:
+        return parts[0], "one"
+    if scene.coupling is not None and scene.coupling.transport == "mpi":
+        return max(parts), "max"
+    return math.fsum(parts), "sum"
