@@ -127,7 +127,7 @@ def _period_of(w) -> float:
 
 
 def advice(scene, damping_reflection=None) -> list[str]:
-    """Measured accuracy warnings for the scene's settings (README, "Accuracy of the SPH wave").
+    """Measured accuracy warnings for the scene's settings (docs/sph_accuracy.md).
     ``damping_reflection``: the scene's :func:`damping_reflection_of`, if already computed."""
     lines = []
     w = scene.wave
@@ -270,7 +270,7 @@ def circulation_advice(scene) -> list[str]:
     """A warning for long, fine Inlet UW runs with ``sph.buffer_density = "extrapolated"``:
     the gradient term of the buffer's density carries the SPH fluid's own mean pressure
     gradient next to x0 into the buffer, which drives a mean circulation cell past x0
-    (README, "A mean circulation cell next to the inlet")."""
+    (docs/long_runs.md, "A mean circulation cell next to the inlet")."""
     sph, wave = scene.sph, scene.wave
     if sph is None or wave is None or sph.inlet != "uw" or sph.buffer_density != "extrapolated":
         return []

@@ -3,8 +3,7 @@
 The throughput constants are calibrated on this project's benchmarks
 (``benchmarks/farfield_tradeoff.py``, ``benchmarks/sph_throughput.py``) on a
 2-core machine; they are estimates, quoted with a factor-of-two uncertainty on that machine. They
-do not measure the machine they run on (a slower one took 5.6-6.6x the SPH estimates, README
-"Performance"): ``wavecouple check --measure`` times the scene's own steps there
+do not measure the machine they run on (a slower one took 5.6-6.6x the SPH estimates, docs/performance.md): ``wavecouple check --measure`` times the scene's own steps there
 (:mod:`coupler.measure`).
 """
 from __future__ import annotations
@@ -83,7 +82,7 @@ SPH_BYTES_PER_PARTICLE = 500.0
 # particles, 191 s at 46,515, 1,014 s at 108,975). Session 10, both runs alone on 2 threads: the
 # dp 0.04 run above (12,830) and Inlet UW at dp 0.01 (104,775 particles, 9.6 m tank, 10 s, Verlet +
 # float32: 2846 s). With 1.34e7 the exponent that fits the second is 0.034: in these runs, nearly no
-# size penalty is left. Checked against a third run (H/dp 6, see README "Performance").
+# size penalty is left. Checked against a third run (H/dp 6, see docs/performance.md).
 SPH_SIZE_REFERENCE = 12830
 SPH_SIZE_EXPONENT = 0.034
 

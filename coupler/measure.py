@@ -2,7 +2,7 @@
 
 ``check``'s wall-time estimate (:mod:`coupler.cost`) divides the scene's work by
 throughput constants calibrated on one machine; on a slower one it can be several times
-low (README, "Performance": 5.6-6.6x for the SPH on a 2.0 GHz VM). The probe here builds
+low (docs/performance.md: 5.6-6.6x for the SPH on a 2.0 GHz VM). The probe here builds
 the models the run builds, steps each for a short budget after two warm-up steps (numba's
 kernels load, or compile on a first run, in those), times three calls of each output writer,
 and scales both to the run::

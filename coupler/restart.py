@@ -14,7 +14,7 @@ loads the newest checkpoint that every role has and that opens (so the far-field
 SPH ranks of an MPI job agree on the time; a truncated newest one falls back to the
 one before), drops output records written after it, and carries on: the continued
 run is the uninterrupted one, bit for bit (with the same compiled numba kernels:
-README, "MPI"). A different scene, --set override or version is refused, naming what
+docs/mpi_reproducibility.md). A different scene, --set override or version is refused, naming what
 differs. Output records are
 stamped from the model's time alone (:meth:`coupler.schedules.TimeInterval.stamp`), so the
 continued records carry the same times as the uninterrupted run's.

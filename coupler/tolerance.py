@@ -54,7 +54,7 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
     if scene is not None and scene.sph is None:   # the table's rows are SPH settings, at SPH gauges
         return [f"the tolerance table {path.name} holds SPH settings measured at the SPH gauges, and this "
                 "scene has no [sph]; for the far field, points per wavelength and order against accuracy "
-                "and cost are measured by benchmarks/farfield_tradeoff.py (README, 'Far-field accuracy')"]
+                "and cost are measured by benchmarks/farfield_tradeoff.py (docs/farfield_accuracy.md)"]
     rows = load_calibration(path)
     if not rows:
         return [f"no calibration table at {path}: run benchmarks/tradeoff.py to measure one"]
@@ -96,7 +96,7 @@ def suggest(scene, items: list[str], path: Path = CALIBRATION) -> list[str]:
         fed = scene.farfield is not None
         lines.append(f"{others} of these {'were' if others > 1 else 'was'} measured with "
                      + ("an analytic inlet (farfield=none), and this scene's inlet is fed by its far field, "
-                        "which adds the far field's own error (README, 'Far-field accuracy')" if fed else
+                        "which adds the far field's own error (docs/farfield_accuracy.md)" if fed else
                         "a far-field-fed inlet, and this scene's inlet is analytic (no [farfield])"))
     return lines
 

@@ -16,7 +16,7 @@ The correction reproduces a linear density field exactly, also where the kernel
 support is truncated by the free surface or the interface. With ``gradient_factor`` 0
 (``sph.buffer_density = "mirrored"``) the particle takes rho_g itself: the mirror image,
 whose pressure field is even about the interface. The extrapolation carries a mean
-pressure gradient of the fluid next to x0 across it, over up to 2 x 2h; see README
+pressure gradient of the fluid next to x0 across it, over up to 2 x 2h; see docs/long_runs.md,
 "A mean circulation cell next to the inlet". Where the matrix is near
 singular (det < ``DETERM_LIMIT``, as mDBC) the Shepard value S V rho W / S V W is used;
 with no fluid around the ghost, ``rho_default``.

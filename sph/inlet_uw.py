@@ -20,7 +20,7 @@ Every step, before the interaction:
    for the imposed motion, p_a = p(rho_g) - rho_g (x_a - x_g) Du/Dt, with
    Du/Dt = du/dt + u du/dx + w du/dz of the interface kinematics at (x0, z_a), so the
    horizontal pressure gradient across x0 is the wave's and not the SPH fluid's own
-   estimate (which carries its mean gradient into the buffer; README "A mean
+   estimate (which carries its mean gradient into the buffer; docs/long_runs.md, "A mean
    circulation cell next to the inlet"). Reads frames up to t + interval / 2 (one-sided
    at the last frame of a finite source, a kinematics file).
 """

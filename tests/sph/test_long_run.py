@@ -2,11 +2,11 @@
 
 With the former 4 m, 10 1/s damping zone the zone reflected 5 % of the wave, the inlet
 sent it back, and the phase error at 0.5-1.5 L drifted by -2.9 ... -4.2 deg per 10 periods
-over 40 s at dp 0.04 (README, "Long runs"); with the scene's 6 m, 6 1/s zone it drifted by
+over 40 s at dp 0.04 (docs/long_runs.md); with the scene's 6 m, 6 1/s zone it drifted by
 -0.3 ... -0.6 deg, about what the Stokes-drift level rise of the semi-closed tank alone
 gives (1 deg at 1.5 L by 40 s). The bounds below sit between the two.
 
-Session 22 (README, "Long runs and the analytic source's frame"): with the scene's 0.3 m buffer
+Session 22 (docs/long_runs.md): with the scene's 0.3 m buffer
 this test failed. The amplitude trend at 0.5 L was +1.69 points per 10 periods, with a standard
 error of 0.55 points from the period-to-period scatter, and the buffer's surface layer was inside
 the kernel support of x0 from about 25 s on, as the run's own advice said. The run therefore uses
