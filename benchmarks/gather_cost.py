@@ -55,6 +55,7 @@ def _worker(calls: int) -> dict:
     import numpy as np
     from numba import njit
 
+    from coupler.measure import WARMUP_STEPS, time_steps
     from coupler.scene import load_scene
     from sph.interaction import interact
     from sph.model import SPHModel
@@ -82,13 +83,11 @@ def _worker(calls: int) -> dict:
     for _ in range(3):
         m.step()
     for name, dtype in (("f32", np.float32), ("f64", np.float64)):
-        interact(m.particles, m.cells, m.params, m.ar, m.ace, m.viscdt, dtype=dtype)
-        ts = []
-        for _ in range(calls):
-            t0 = time.perf_counter()
+        def call(dtype=dtype):
             interact(m.particles, m.cells, m.params, m.ar, m.ace, m.viscdt, dtype=dtype)
-            ts.append(time.perf_counter() - t0)
-        out[f"interact_{name}_ms"] = 1e3 * statistics.median(ts)
+        # check --measure's step timer: warm-up calls, then the median of ``calls`` timed ones
+        timed = time_steps(call, WARMUP_STEPS + calls, budget_s=0.0, min_steps=calls)
+        out[f"interact_{name}_ms"] = 1e3 * timed["step_s"]
     out["pairs"] = int(m.cells.nl_count.sum())
     return out
 
@@ -99,6 +98,9 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=40)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    for flag, value in (("--repeat", args.repeat), ("--calls", args.calls)):
+        if value < 1:
+            ap.error(f"{flag} {value}: allowed is a whole number >= 1")
     if args.worker:
         print(json.dumps(_worker(args.calls)))
         return
