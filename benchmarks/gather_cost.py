@@ -13,7 +13,10 @@ process, so each target runs in its own subprocess with its own numba cache:
 
 * ``host``: the default build (AVX-512 gathers on an AVX-512 CPU);
 * ``haswell``: AVX2, 256-bit gathers;
-* ``generic``: baseline x86-64 (SSE2), no gather instruction: scalar loads.
+* ``generic``: baseline x86-64 (SSE2), no gather instruction: scalar loads;
+* ``host-nogather``: the host's ISA with LLVM's ``prefer-no-gather`` tuning feature: the same
+  vector width, scalar loads in place of gathers (what :mod:`coupler.gathers` chooses for a run
+  where its probe finds gathers slow).
 
 Each worker measures, on one thread, (1) a fastmath sum over ``a[idx[k]]`` with random indices
 into a 64 KiB table (ns per element; the loop vectorises with gathers where the target has
@@ -46,7 +49,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from _common import print_table, write_json  # noqa: E402
 
-TARGETS = ("host", "haswell", "generic")
+TARGETS = ("host", "haswell", "generic", "host-nogather")
 
 
 def _worker(calls: int) -> dict:
@@ -78,7 +81,9 @@ def _worker(calls: int) -> dict:
         t0 = time.perf_counter()
         gather_sum(a, idx)
         g.append(time.perf_counter() - t0)
-    out = {"gather_ns": 1e9 * min(g) / idx.size, "cpu": numba.config.CPU_NAME or "host"}
+    # "gathers": false where the build carries LLVM's prefer-no-gather (host-nogather)
+    out = {"gather_ns": 1e9 * min(g) / idx.size, "cpu": numba.config.CPU_NAME or "host",
+           "gathers": "+prefer-no-gather" not in (numba.config.CPU_FEATURES or "")}
     m = SPHModel.from_scene(load_scene(ROOT / "configs" / "dam_break.toml"))
     for _ in range(3):
         m.step()
@@ -110,7 +115,12 @@ def main() -> None:
             for target in TARGETS:
                 env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / target))
                 env.pop("NUMBA_CPU_NAME", None)
-                if target != "host":
+                env.pop("NUMBA_CPU_FEATURES", None)
+                if target == "host-nogather":
+                    from coupler.gathers import NO_GATHER_FEATURE, host_features
+
+                    env["NUMBA_CPU_FEATURES"] = host_features() + "," + NO_GATHER_FEATURE
+                elif target != "host":
                     env["NUMBA_CPU_NAME"] = target
                 r = subprocess.run([sys.executable, __file__, "--worker", "--calls", str(args.calls)],
                                    capture_output=True, text=True, env=env, cwd=ROOT)

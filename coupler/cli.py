@@ -143,6 +143,13 @@ def _main(argv: list[str] | None) -> int:
         args = _parse(argv)
     except SceneError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
+    if args.command in ("run", "check"):
+        try:   # a bad WAVECOUPLE_GATHERS is refused before any work, like a bad key
+            from coupler.gathers import setting
+
+            setting()
+        except SceneError as exc:
+            return _fail(str(exc), EXIT_BAD_INPUT)
     forget_signals()   # a signal that stopped an earlier command in this process is not this one's
     if argv is None:    # the console script: SIGTERM stops a run as Ctrl-C does
         handle_signals()
@@ -204,6 +211,7 @@ def cmd_check(args) -> int:
     if args.measure_seconds is not None and not 0 < args.measure_seconds < math.inf:
         raise SceneError("--measure-seconds", args.measure_seconds, "a finite number of seconds > 0")
     scene = _load(args)
+    gathers = _choose_gathers(scene)   # before anything compiles (--measure)
     refl = damping_reflection_of(scene)
     report = {"scene": scene.to_dict(), "builds": plan(scene), "advice": advice(scene, refl),
               "wave": wave_summary(scene), "compile_s": first_run_compile_s(scene)}
@@ -233,6 +241,8 @@ def cmd_check(args) -> int:
     origins = key_origins(args.scene, args.overrides)
     report["set_by"] = {sec: {k: origins.get(sec, {}).get(k, "default") for k in table}
                         for sec, table in report["scene"].items()}
+    if gathers is not None:
+        report["numba_gathers"] = gathers.record()
     if args.json:
         print(json.dumps(report, indent=2, default=float))
         return 0
@@ -291,6 +301,9 @@ def cmd_check(args) -> int:
               f"on {s['threads']} thread{'s' if s['threads'] > 1 else ''}, memory ~{s['memory_mb']:.0f} MB (+ ~{PROCESS_BASE_MB / 1000:.1f} GB for the Python process)")
         if "measured" in s:
             print(f"  {_measured_line(s['measured'], s['wall_s'])}")
+        if gathers is not None:
+            print(f"  numba kernels {'with' if gathers.gathers else 'without'} gather instructions ({gathers.why}; "
+                  "WAVECOUPLE_GATHERS=auto|on|off)")
         if s["damping_reflection"] is not None:
             print(f"  damping zone reflects ~{100 * s['damping_reflection']:.1f} % of the wave amplitude "
                   "(linear theory)")
@@ -373,6 +386,7 @@ def cmd_run(args) -> int:
             raise SceneError("--out", args.out, "left out with --restart: a restarted run writes on into "
                                                 "its --restart folder")
     scene = _load(args)
+    _choose_gathers(scene)   # before numba compiles anything
     out = output_folder(args.out, scene.name) if args.restart is None else Path(args.restart)
     progress = scene.run.progress and not args.quiet
     if scene.run.threads:   # on every rank of an MPI run too
@@ -393,6 +407,16 @@ def cmd_run(args) -> int:
         return _fail(message, EXIT_BAD_INPUT) if rank == 0 else EXIT_BAD_INPUT
     create_output_folder(out, "--out" if args.restart is None else "--restart")
     return _run_scene(scene, out, progress, restart=args.restart, quiet=args.quiet)
+
+
+def _choose_gathers(scene):
+    """coupler.gathers' choice for a scene with SPH (whose neighbour loop gathers); None
+    for a far-field scene, which builds no SPH kernels and runs the same either way."""
+    if scene.sph is None:
+        return None
+    from coupler.gathers import choose
+
+    return choose()
 
 
 def launched_ranks() -> tuple[int, int]:

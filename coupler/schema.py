@@ -44,7 +44,7 @@ class SceneError(ValueError):
             super().__init__(f"scene section [{key}] is missing: {allowed}")
             return
         what = ("option" if key.startswith("-") else "argument" if key in ("scene", "report DIR")
-                else "scene key")
+                else "environment variable" if key.isupper() else "scene key")
         super().__init__(f"{what} '{key}' = {value!r} is not allowed: {allowed}")
 
 

@@ -179,7 +179,7 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
         info = {"particles": int(model.particles.n), "steps": int(sim.steps), "wall_time_s": sim.wall_time,
                 "particle_steps_per_s": driver.particle_steps / sim.wall_time if sim.wall_time else None,
                 "excluded": int(model.excluded), "scene_sha256": scene.hash,
-                "threads": _sph_threads()}
+                "threads": _sph_threads(), "numba_gathers": _gathers()}
         # the checkpointed model carries the start through a restart; null: the SPH never started
         info["sph_start_s"] = None if idle else float(getattr(model, "start_time", None) or 0.0)
         (out / "run_info.json").write_text(json.dumps(info, indent=2))
@@ -201,6 +201,14 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
 
         sim.on_start.append(wait_for_wave)
     return sim, lambda s: driver.final_summary(s.wall_time, s.steps)
+
+
+def _gathers() -> bool:
+    """Whether the kernels were compiled with gather instructions (coupler.gathers): the two
+    builds differ in speed and, through the order of vector sums, at round-off."""
+    from coupler.gathers import compiled_with_gathers
+
+    return compiled_with_gathers()
 
 
 def _sph_threads() -> int:

@@ -1,0 +1,94 @@
+"""coupler.gathers: the gather / no-gather choice for numba's kernels.
+
+The verdict rule and the settings are checked on made-up probe results; that the choice
+reaches the compiled SPH interaction is checked in fresh subprocesses (numba fixes its CPU
+features once per process), by counting gather instructions in the interaction's assembly.
+"""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from coupler import gathers
+from coupler.cli import main
+from coupler.schema import SceneError
+
+
+def _probe(with_ns, without_ns, n_with=35, n_without=0):
+    return {"with_ns_per_pair": with_ns, "without_ns_per_pair": without_ns,
+            "gather_instructions": [n_with, n_without]}
+
+
+def test_verdict_keeps_gathers_unless_clearly_faster_without():
+    assert gathers.verdict(_probe(21.0, 3.3))[0] is False
+    assert gathers.verdict(_probe(10.0, 9.5))[0] is True      # 5 %: within noise, numba's own choice
+    assert gathers.verdict(_probe(10.0, 8.9))[0] is False     # 11 %
+    assert gathers.verdict(_probe(5.0, 7.0))[0] is True
+    assert gathers.verdict(_probe(21.0, 3.3, n_with=0))[0] is True     # nothing to avoid
+    assert gathers.verdict(_probe(21.0, 3.3, n_without=35))[0] is True  # feature ignored by this LLVM
+
+
+@pytest.mark.parametrize("value", ["maybe", "", "0"])
+def test_bad_setting_names_the_variable(monkeypatch, value):
+    monkeypatch.setenv("WAVECOUPLE_GATHERS", value)
+    with pytest.raises(SceneError) as exc:
+        gathers.setting()
+    assert "WAVECOUPLE_GATHERS" in str(exc.value) and "auto, on, off" in str(exc.value)
+    assert "environment variable" in str(exc.value)
+
+
+def test_cli_refuses_a_bad_setting_before_work(monkeypatch, capsys, tmp_path):
+    monkeypatch.setenv("WAVECOUPLE_GATHERS", "fast")
+    out = tmp_path / "never"
+    assert main(["run", "configs/dam_break.toml", "--out", str(out)]) == 2
+    assert "WAVECOUPLE_GATHERS" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_cache_is_keyed_and_reused(monkeypatch, tmp_path):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    calls = []
+    monkeypatch.setattr(gathers, "probe", lambda: calls.append(1) or _probe(20.0, 4.0))
+    assert gathers._cached_probe("a")["without_ns_per_pair"] == 4.0
+    assert gathers._cached_probe("a")["without_ns_per_pair"] == 4.0
+    assert len(calls) == 1
+    gathers._cached_probe("b")   # another machine fingerprint: measured again
+    assert len(calls) == 2
+    assert set(json.loads((tmp_path / "wavecouple_gathers.json").read_text())) == {"a", "b"}
+
+
+_COUNT = """
+from coupler.gathers import choose
+c = choose()
+from numba import types as t
+from sph.interaction import DDT_FOURTAKAS, VISC_LAMINAR, _interact_packed
+loop = _interact_packed(0, VISC_LAMINAR, DDT_FOURTAKAS)   # Wendland, laminar: as configs/coupled_stokes2.toml
+f, i1 = t.float64[::1], t.int32[::1]
+loop.compile((f, t.int8[::1], t.int64[::1], i1, t.int32[:, ::1], t.int64, f, f, t.float64[:, ::1], f))
+print(c.gathers, sum(loop.inspect_asm(sig).count("vgather") for sig in loop.signatures))
+"""
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _interaction_gathers(setting, tmp_path):
+    """(chosen, gather instructions in the compiled interaction) of a fresh process."""
+    env = dict(os.environ, WAVECOUPLE_GATHERS=setting, NUMBA_CACHE_DIR=str(tmp_path / setting))
+    env.pop("NUMBA_CPU_FEATURES", None)
+    env.pop("NUMBA_CPU_NAME", None)
+    r = subprocess.run([sys.executable, "-c", _COUNT], capture_output=True, text=True, env=env, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    chosen, count = r.stdout.split()[-2:]
+    return chosen == "True", int(count)
+
+
+def test_off_compiles_the_interaction_without_gathers_and_on_with_them(tmp_path):
+    import llvmlite.binding as llvm
+
+    chosen, count = _interaction_gathers("off", tmp_path)
+    assert chosen is False and count == 0
+    chosen, count = _interaction_gathers("on", tmp_path)
+    assert chosen is True
+    if "+avx2" in llvm.get_host_cpu_features().flatten():   # a CPU with gathers: numba's build uses them
+        assert count > 0
