@@ -20,6 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from coupler.gathers import choose  # noqa: E402
+
+GATHERS = choose()   # as the wavecouple command does, before numba compiles the SPH kernels
 from coupler.schema import SceneError  # noqa: E402
 from sph.sloshing import sloshing_run  # noqa: E402
 
@@ -63,7 +66,7 @@ def main(argv=None):
                 print(f"{dp:>6.3f} {row['h_over_dp']:>5.2f} {label:>12} {100 * row['period_error']:>8.2f} "
                       f"{100 * row['decay_per_period']:>15.2f} {100 * row['viscous_decay_per_period']:>17.2f} "
                       f"{wall:>7.1f}", flush=True)
-    write_json(Path(args.out), dict(rows=rows))
+    write_json(Path(args.out), dict(rows=rows, numba_gathers=GATHERS.record()))
     print(f"written {args.out}")
 
 

@@ -25,6 +25,9 @@ import numba
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from coupler.gathers import choose  # noqa: E402
+
+GATHERS = choose()   # as the wavecouple command does, before numba compiles the SPH kernels
 from coupler.scene import load_scene, scene_from_dict  # noqa: E402
 from sph.model import SPHModel  # noqa: E402
 from sph.particles import FLUID  # noqa: E402
@@ -111,6 +114,7 @@ def main(argv=None):
                                  min(2, max_threads), steps=args.steps, float32=f32))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     write_json(Path(args.out), dict(rows=rows, peak_rss_bytes=peak, numba_threads_max=max_threads,
+                                    numba_gathers=GATHERS.record(),
                                     numba=numba.__version__,
                                     target_particle_steps_per_s_2_threads=11e6, dualsphysics_wall_s=DSPH_WALL_S,
                                     dualsphysics_steps=DSPH_STEPS, target_speedup=TARGET_SPEEDUP))

@@ -18,11 +18,11 @@ versions, so only a machine's first run pays the probe (about 2 s).
 choice), ``off`` (never gathers). A ``NUMBA_CPU_NAME`` or ``NUMBA_CPU_FEATURES`` set by the user
 is left as it is.
 
-Measured on the 2.0 GHz Skylake-SP VM of ``docs/performance.md`` (session 27, 1 thread):
-the probe loop took 3.2-3.4 ns per gathered element with gathers and 1.3-1.9 without.
-The float64 dam-break interaction took 18-19 ms with gathers and 7.2-9.8 ms without, and a
-0.3 s dam-break run took 80-88 s against 54-60 s. ``benchmarks/gather_cost.py`` measures both
-builds.
+Measured on the 2.0 GHz Skylake-SP VM of ``docs/performance.md`` (session 27): the probe loop
+took 21 ns a pair with gathers and 3.3-4.7 without (one thread). The dam-break interaction took
+0.52x (float32) and 0.41x (float64) of the time with gathers (``benchmarks/gather_cost.py``, one
+thread). A 0.3 s dam-break run took 54-60 s against 80-88 s, and the README's main job 1342 s
+against 2056 s (2 cores).
 """
 from __future__ import annotations
 

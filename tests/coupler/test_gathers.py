@@ -15,6 +15,8 @@ from coupler import gathers
 from coupler.cli import main
 from coupler.schema import SceneError
 
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
 
 def _probe(with_ns, without_ns, n_with=35, n_without=0):
     return {"with_ns_per_pair": with_ns, "without_ns_per_pair": without_ns,
@@ -42,7 +44,7 @@ def test_bad_setting_names_the_variable(monkeypatch, value):
 def test_cli_refuses_a_bad_setting_before_work(monkeypatch, capsys, tmp_path):
     monkeypatch.setenv("WAVECOUPLE_GATHERS", "fast")
     out = tmp_path / "never"
-    assert main(["run", "configs/dam_break.toml", "--out", str(out)]) == 2
+    assert main(["run", os.path.join(ROOT, "configs", "dam_break.toml"), "--out", str(out)]) == 2
     assert "WAVECOUPLE_GATHERS" in capsys.readouterr().err
     assert not out.exists()
 
@@ -69,7 +71,6 @@ f, i1 = t.float64[::1], t.int32[::1]
 loop.compile((f, t.int8[::1], t.int64[::1], i1, t.int32[:, ::1], t.int64, f, f, t.float64[:, ::1], f))
 print(c.gathers, sum(loop.inspect_asm(sig).count("vgather") for sig in loop.signatures))
 """
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def _interaction_gathers(setting, tmp_path):
@@ -92,3 +93,30 @@ def test_off_compiles_the_interaction_without_gathers_and_on_with_them(tmp_path)
     assert chosen is True
     if "+avx2" in llvm.get_host_cpu_features().flatten():   # a CPU with gathers: numba's build uses them
         assert count > 0
+
+
+def _fresh_choice(monkeypatch, **env):
+    monkeypatch.setattr(gathers, "_chosen", None)
+    for k in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "WAVECOUPLE_GATHERS"):
+        monkeypatch.delenv(k, raising=False)
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    monkeypatch.setattr(gathers, "probe", lambda: pytest.fail("probed where it should not"))
+    return gathers.choose()
+
+
+def test_a_users_numba_target_and_on_are_left_alone(monkeypatch):
+    assert "by the user" in _fresh_choice(monkeypatch, NUMBA_CPU_NAME="haswell").why
+    assert "by the user" in _fresh_choice(monkeypatch, NUMBA_CPU_FEATURES="+avx2").why
+    c = _fresh_choice(monkeypatch, WAVECOUPLE_GATHERS="on")
+    assert c.gathers is True and "=on" in c.why
+
+
+def test_too_late_once_numba_has_compiled(monkeypatch):
+    # this test process compiled kernels already: auto and off cannot change its build
+    import sph.kernels   # noqa: F401  (creates numba's target machine)
+
+    for setting in ("auto", "off"):
+        c = _fresh_choice(monkeypatch, WAVECOUPLE_GATHERS=setting)
+        assert "compiled before the choice" in c.why
+        assert c.gathers is gathers.compiled_with_gathers()
