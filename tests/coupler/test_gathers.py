@@ -114,7 +114,9 @@ def test_a_users_numba_target_and_on_are_left_alone(monkeypatch):
 
 def test_too_late_once_numba_has_compiled(monkeypatch):
     # this test process compiled kernels already: auto and off cannot change its build
-    import sph.kernels   # noqa: F401  (creates numba's target machine)
+    import importlib
+
+    importlib.import_module("sph.kernels")   # creates numba's target machine
 
     for setting in ("auto", "off"):
         c = _fresh_choice(monkeypatch, WAVECOUPLE_GATHERS=setting)
