@@ -58,6 +58,7 @@ def _worker(calls: int) -> dict:
     import numpy as np
     from numba import njit
 
+    from coupler.gathers import compiled_with_gathers
     from coupler.measure import WARMUP_STEPS, time_steps
     from coupler.scene import load_scene
     from sph.interaction import interact
@@ -83,7 +84,7 @@ def _worker(calls: int) -> dict:
         g.append(time.perf_counter() - t0)
     # "gathers": false where the build carries LLVM's prefer-no-gather (host-nogather)
     out = {"gather_ns": 1e9 * min(g) / idx.size, "cpu": numba.config.CPU_NAME or "host",
-           "gathers": "+prefer-no-gather" not in (numba.config.CPU_FEATURES or "")}
+           "gathers": compiled_with_gathers()}
     m = SPHModel.from_scene(load_scene(ROOT / "configs" / "dam_break.toml"))
     for _ in range(3):
         m.step()
@@ -117,9 +118,9 @@ def main() -> None:
                 env.pop("NUMBA_CPU_NAME", None)
                 env.pop("NUMBA_CPU_FEATURES", None)
                 if target == "host-nogather":
-                    from coupler.gathers import NO_GATHER_FEATURE, host_features
+                    from coupler.gathers import no_gather_features
 
-                    env["NUMBA_CPU_FEATURES"] = host_features() + "," + NO_GATHER_FEATURE
+                    env["NUMBA_CPU_FEATURES"] = no_gather_features()
                 elif target != "host":
                     env["NUMBA_CPU_NAME"] = target
                 r = subprocess.run([sys.executable, __file__, "--worker", "--calls", str(args.calls)],

@@ -12,7 +12,7 @@ The CPU's name does not tell whether gathers are slow, so the default measures i
 subprocesses time the same record-gather loop, one built with gathers and one without. If the
 loop ran at least 10 % faster without them (:data:`GAIN`), this process compiles without them.
 The verdict is cached per machine, keyed on the CPU model, its microcode and the numba / LLVM
-versions, so only a machine's first run pays the probe (about 2 s).
+versions, so only a machine's first run pays the probe (about 4 s).
 
 ``WAVECOUPLE_GATHERS`` overrides the choice: ``auto`` (the default, as above), ``on`` (numba's own
 choice), ``off`` (never gathers). A ``NUMBA_CPU_NAME`` or ``NUMBA_CPU_FEATURES`` set by the user
@@ -99,12 +99,18 @@ def host_features() -> str:
     return llvm.get_host_cpu_features().flatten()
 
 
+def no_gather_features() -> str:
+    """The host's feature string with :data:`NO_GATHER_FEATURE` (``NUMBA_CPU_FEATURES`` of a
+    build without gathers)."""
+    return host_features() + "," + NO_GATHER_FEATURE
+
+
 def _apply_no_gathers() -> bool:
     """Make numba compile without gathers from now on; False where it is too late (numba's
     target machine exists already)."""
     if _target_context_exists():
         return False
-    features = host_features() + "," + NO_GATHER_FEATURE
+    features = no_gather_features()
     os.environ["NUMBA_CPU_FEATURES"] = features   # for numba imported later, and child processes
     if "numba" in sys.modules:
         import numba
@@ -188,7 +194,7 @@ def _run_worker(no_gathers: bool) -> dict:
     env.pop("NUMBA_CPU_NAME", None)
     env.pop("NUMBA_CPU_FEATURES", None)
     if no_gathers:
-        env["NUMBA_CPU_FEATURES"] = host_features() + "," + NO_GATHER_FEATURE
+        env["NUMBA_CPU_FEATURES"] = no_gather_features()
     r = subprocess.run([sys.executable, "-m", "coupler.gathers", "--worker"], capture_output=True, text=True,
                        env=env, timeout=120)
     if r.returncode != 0:
@@ -213,9 +219,7 @@ def verdict(p: dict) -> tuple[bool, str]:
         return True, "this CPU's build has no gather instructions to avoid"
     if n_without != 0:
         return True, f"this LLVM ignores {NO_GATHER_FEATURE[1:]}"
-    if ng < (1.0 - GAIN) * g:
-        return False, f"measured here: {g:.2f} ns a pair with gathers, {ng:.2f} without"
-    return True, f"measured here: {g:.2f} ns a pair with gathers, {ng:.2f} without"
+    return not ng < (1.0 - GAIN) * g, f"measured here: {g:.2f} ns a pair with gathers, {ng:.2f} without"
 
 
 def _cached_probe(key: str) -> dict:
@@ -250,18 +254,19 @@ def choose() -> GatherChoice:
     """Decide, once per process and before numba creates its target machine, whether kernels
     compile with gathers, and apply it. Raises SceneError on a bad ``WAVECOUPLE_GATHERS``."""
     global _chosen
-    if _chosen is not None:
-        return _chosen
-    mode = setting()
+    if _chosen is None:
+        _chosen = _decide(setting())
+    return _chosen
+
+
+def _decide(mode: str) -> GatherChoice:
+    too_late = "numba's kernels were compiled before the choice"
     if os.environ.get("NUMBA_CPU_NAME") or os.environ.get("NUMBA_CPU_FEATURES"):
-        _chosen = GatherChoice(compiled_with_gathers(), "NUMBA_CPU_NAME / NUMBA_CPU_FEATURES set by the user")
-        return _chosen
+        return GatherChoice(compiled_with_gathers(), "NUMBA_CPU_NAME / NUMBA_CPU_FEATURES set by the user")
     if mode == "on":
-        _chosen = GatherChoice(True, f"{SETTING_ENV}=on")
-        return _chosen
+        return GatherChoice(True, f"{SETTING_ENV}=on")
     if _target_context_exists():
-        _chosen = GatherChoice(compiled_with_gathers(), "numba's kernels were compiled before the choice")
-        return _chosen
+        return GatherChoice(compiled_with_gathers(), too_late)
     p: dict = {}
     if mode == "off":
         gathers, why = False, f"{SETTING_ENV}=off"
@@ -269,13 +274,11 @@ def choose() -> GatherChoice:
         try:
             p = _cached_probe(hashlib.sha256(json.dumps(fingerprint(), sort_keys=True).encode()).hexdigest()[:16])
         except (OSError, RuntimeError, ValueError, subprocess.SubprocessError) as exc:
-            _chosen = GatherChoice(True, f"the probe failed ({exc}); numba's own choice")
-            return _chosen
+            return GatherChoice(True, f"the probe failed ({exc}); numba's own choice")
         gathers, why = verdict(p)
     if not gathers and not _apply_no_gathers():
-        gathers, why = True, "numba's kernels were compiled before the choice"
-    _chosen = GatherChoice(gathers, why, p)
-    return _chosen
+        gathers, why = True, too_late
+    return GatherChoice(gathers, why, p)
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--worker"]:
