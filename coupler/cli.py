@@ -311,8 +311,8 @@ def cmd_check(args) -> int:
         print(f"measured on this machine: the job takes ~{report['measured_job_s']:.0f} s of wall time "
               f"({_JOB_SUM[report['measured_job_sum']]}; the process's start-up not included)")
     if report["compile_s"]:
-        print(f"first run: numba's cache holds no compiled kernels yet, so this run also compiles them "
-              f"(~{report['compile_s']:.0f} s more, once)")
+        print(f"first run: numba's cache holds no kernels of this build yet (this source, these CPU features), "
+              f"so this run also compiles them (~{report['compile_s']:.0f} s more, once)")
     for line in report["advice"]:
         print(f"advice: {line}")
     for line in report.get("suggestions", []):
@@ -333,7 +333,7 @@ def _measure(scene, report, budget_s: float) -> None:
 
     def announce(part: str, package: str) -> None:   # information, not a problem: no "wavecouple:" prefix
         first = ("" if numba_cache_present(package) else
-                 f", after numba compiles its kernels: an empty cache, ~{COMPILE_S[package]:g} s on the calibration "
+                 f", after numba compiles its kernels: none of this build cached, ~{COMPILE_S[package]:g} s on the calibration "
                  "machine, several times that on a slow one")
         print(f"measure: timing {part} ({budget_s:g} s{first})", file=sys.stderr)
 

@@ -9,7 +9,6 @@ do not measure the machine they run on (a slower one took 5.6-6.6x the SPH estim
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 # Far field: wall = start-up + steps (per-step overhead + points / rate), one core. Until
 # 2026-12-16 a single rate of 1.3e5 point-steps/s (2026-12-14, before the compiled GMRES), which
@@ -216,18 +215,12 @@ def run_threads(scene) -> int:
 
 def numba_cache_present(package: str) -> bool:
     """Whether numba's on-disk cache holds compiled kernels of ``package`` (``sph``,
-    ``potential_flow``): in ``NUMBA_CACHE_DIR/<package>_*`` when that is set, else in the
-    package's ``__pycache__``. Best effort (a stale cache counts as present)."""
-    import importlib.util
-    import os
+    ``potential_flow``) that a run in this process would load: fresh against the source and
+    built for the CPU features numba compiles for now (:func:`coupler.numba_cache.holds_kernels`;
+    the build without gathers, for one, compiles apart from the default one)."""
+    from coupler.numba_cache import holds_kernels
 
-    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
-    if cache_dir:
-        return any(Path(cache_dir).glob(f"{package}_*/*.nbi"))
-    spec = importlib.util.find_spec(package)
-    if spec is None or not spec.submodule_search_locations:
-        return False
-    return any((Path(p) / "__pycache__").glob("*.nbi") for p in spec.submodule_search_locations)
+    return holds_kernels(package)
 
 
 def first_run_compile_s(scene) -> float:

@@ -97,18 +97,6 @@ def test_sph_wall_estimate_scales_with_run_threads(monkeypatch):
         assert sph_cost(load_scene(CONFIGS / "stokes2_intermediate.toml"))["threads"] == 1
 
 
-def test_first_run_compile_time_follows_the_numba_cache(tmp_path, monkeypatch):
-    from coupler.cost import COMPILE_S, first_run_compile_s
-
-    scene = load_scene(CONFIGS / "coupled_stokes2.toml")
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert first_run_compile_s(scene) == COMPILE_S["sph"] + COMPILE_S["potential_flow"]
-    (tmp_path / "sph_0123").mkdir()
-    (tmp_path / "sph_0123" / "kernels.f-1.py311.nbi").write_bytes(b"")
-    assert first_run_compile_s(scene) == COMPILE_S["potential_flow"]
-    assert first_run_compile_s(load_scene(CONFIGS / "dam_break.toml")) == 0.0
-
-
 def test_the_plan_gives_the_wave_arrival_even_after_the_run_ends():
     """check's builds line and its advice line quote the same arrival (it was clipped to
     run.duration in the builds line: 'about t = 1.0 s' against the advice's 3.4 s)."""

@@ -62,8 +62,12 @@ def test_cache_is_keyed_and_reused(monkeypatch, tmp_path):
 
 
 _COUNT = """
+import os, sys
 from coupler.gathers import choose
 c = choose()
+if len(sys.argv) > 1:   # tune for another CPU after the choice, which keeps its feature string
+    import numba
+    os.environ["NUMBA_CPU_NAME"] = numba.config.CPU_NAME = sys.argv[1]
 from numba import types as t
 from sph.interaction import DDT_FOURTAKAS, VISC_LAMINAR, _interact_packed
 loop = _interact_packed(0, VISC_LAMINAR, DDT_FOURTAKAS)   # Wendland, laminar: as configs/coupled_stokes2.toml
@@ -73,26 +77,35 @@ print(c.gathers, sum(loop.inspect_asm(sig).count("vgather") for sig in loop.sign
 """
 
 
-def _interaction_gathers(setting, tmp_path):
-    """(chosen, gather instructions in the compiled interaction) of a fresh process."""
-    env = dict(os.environ, WAVECOUPLE_GATHERS=setting, NUMBA_CACHE_DIR=str(tmp_path / setting))
+def _interaction_gathers(setting, tmp_path, tuned_for=None):
+    """(chosen, gather instructions in the compiled interaction) of a fresh process; with
+    ``tuned_for``, LLVM tunes for that CPU model (on this CPU's features) after the choice."""
+    env = dict(os.environ, WAVECOUPLE_GATHERS=setting, NUMBA_CACHE_DIR=str(tmp_path / f"{setting}{tuned_for}"))
     env.pop("NUMBA_CPU_FEATURES", None)
     env.pop("NUMBA_CPU_NAME", None)
-    r = subprocess.run([sys.executable, "-c", _COUNT], capture_output=True, text=True, env=env, cwd=ROOT)
+    r = subprocess.run([sys.executable, "-c", _COUNT, *([tuned_for] if tuned_for else [])],
+                       capture_output=True, text=True, env=env, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
     chosen, count = r.stdout.split()[-2:]
     return chosen == "True", int(count)
 
 
 def test_off_compiles_the_interaction_without_gathers_and_on_with_them(tmp_path):
+    """Whether LLVM gathers at all depends on the CPU model it tunes for: it does for Skylake
+    and later Intel cores, not for AMD Zen 2 (whose build has none to avoid). Tuned for
+    skylake-avx512 on this CPU's features, ``on`` must keep its gathers and ``off`` must
+    remove them, whatever this CPU is."""
     import llvmlite.binding as llvm
 
     chosen, count = _interaction_gathers("off", tmp_path)
     assert chosen is False and count == 0
-    chosen, count = _interaction_gathers("on", tmp_path)
-    assert chosen is True
-    if "+avx2" in llvm.get_host_cpu_features().flatten():   # a CPU with gathers: numba's build uses them
-        assert count > 0
+    assert _interaction_gathers("on", tmp_path)[0] is True
+    if "+avx2" not in llvm.get_host_cpu_features().flatten():
+        pytest.skip("no AVX2 on this CPU: no gather instructions to compile")
+    chosen, count = _interaction_gathers("on", tmp_path, "skylake-avx512")
+    assert chosen is True and count > 0
+    chosen, count = _interaction_gathers("off", tmp_path, "skylake-avx512")
+    assert chosen is False and count == 0
 
 
 def _fresh_choice(monkeypatch, **env):
