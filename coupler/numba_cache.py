@@ -2,7 +2,7 @@
 
 numba (``cache=True``) keeps, per function, an index file ``<module>.<function>-<line>.py311.nbi``
 beside compiled ``.nbc`` files, in ``NUMBA_CACHE_DIR/<dir>_<sha1 of dir>`` when that variable is
-set, else in the source folder's ``__pycache__``. The index is a pickled numba version, then a
+set, else in the source folder's ``__pycache__`` (or a user-wide folder where that is read-only). The index is a pickled numba version, then a
 pickled ``(source stamp, overloads)``: the stamp is the SHA-256 of the source file (numba 0.68,
 ``numba/core/caching.py``; earlier versions stored its ``(st_mtime, st_size)``), and each overload's key carries the codegen's "magic tuple"
 ``(triple, CPU name, feature string)``. A kernel compiled for other CPU features (such as the
@@ -40,15 +40,24 @@ def _source_dirs(package: str) -> list[Path]:
                                                          and p.name != "__pycache__")]]
 
 
-def _cache_dir_of(source_dir: Path) -> Path:
-    """Where numba keeps the cache of the functions defined in ``source_dir``
-    (``_CacheLocator.get_suitable_cache_subpath`` under ``NUMBA_CACHE_DIR``, else
-    ``__pycache__``)."""
-    root = os.environ.get("NUMBA_CACHE_DIR")
-    if not root:
-        return source_dir / "__pycache__"
+def _subpath(source_dir: Path) -> str:
+    """numba's ``_CacheLocator.get_suitable_cache_subpath``: the folder's name and the SHA-1
+    of its absolute path."""
     path = os.path.abspath(source_dir)
-    return Path(root) / f"{os.path.basename(path)}_{hashlib.sha1(path.encode()).hexdigest()}"
+    return f"{os.path.basename(path)}_{hashlib.sha1(path.encode()).hexdigest()}"
+
+
+def cache_dirs_of(source_dir: Path) -> list[Path]:
+    """Where numba keeps the cache of the functions defined in ``source_dir``: under
+    ``NUMBA_CACHE_DIR`` when that is set, else in the folder's ``__pycache__`` or, where that
+    is not writable (a system-wide install), in numba's user-wide cache folder."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        return [Path(root) / _subpath(source_dir)]
+    from numba.misc.appdirs import AppDirs
+
+    user_wide = Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
+    return [source_dir / "__pycache__", user_wide / _subpath(source_dir)]
 
 
 def index_matches(index: Path, stamps: set, cpu: tuple[str, str]) -> bool:
@@ -74,7 +83,7 @@ def holds_kernels(package: str, cpu: tuple[str, str] | None = None) -> bool:
     kernel counts for the package (a scene may still compile a variant it has not used)."""
     cpu = target() if cpu is None else cpu
     for source_dir in _source_dirs(package):
-        indexes = list(_cache_dir_of(source_dir).glob("*.nbi"))
+        indexes = [i for d in cache_dirs_of(source_dir) for i in d.glob("*.nbi")]
         if not indexes:
             continue
         stamps = set()

@@ -52,11 +52,29 @@ def test_a_cache_numba_wrote_counts_for_its_own_target_only(tmp_path, monkeypatc
     assert not numba_cache.holds_kernels("tinykernels")
 
 
+def test_the_user_wide_folder_of_a_read_only_install_counts(tmp_path, monkeypatch):
+    """Where a package's __pycache__ is not writable numba caches in its user-wide folder,
+    under the same sub-folder name as under NUMBA_CACHE_DIR (tested above against numba)."""
+    import os
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    pkg = _package(tmp_path)
+    _compile(tmp_path, env=dict(os.environ))
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert not numba_cache.holds_kernels("tinykernels")
+    (tmp_path / "xdg").mkdir()
+    (tmp_path / "cache").rename(tmp_path / "xdg" / "numba")
+    assert numba_cache.cache_dirs_of(pkg)[1].is_dir()
+    assert numba_cache.holds_kernels("tinykernels")
+
+
 def test_a_foreign_or_truncated_index_does_not_count(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.syspath_prepend(str(tmp_path))
     pkg = _package(tmp_path)
-    cache = numba_cache._cache_dir_of(pkg)
+    cache = numba_cache.cache_dirs_of(pkg)[0]
     cache.mkdir(parents=True)
     (cache / "kernels.add_one-5.py311.nbi").write_bytes(b"")
     assert not numba_cache.holds_kernels("tinykernels")
