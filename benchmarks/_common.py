@@ -90,7 +90,13 @@ def machine() -> dict:
         load = None
     import numpy
 
-    return {"python": platform.python_version(), "numpy": numpy.__version__,
+    cpu_model = platform.processor()
+    try:
+        cpu_model = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
+                         if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"python": platform.python_version(), "numpy": numpy.__version__, "cpu_model": cpu_model,
             "machine": platform.machine(), "platform": platform.platform(),
             "processor": platform.processor(), "cores": os.cpu_count(), "loadavg": load,
             "date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": source_version()}

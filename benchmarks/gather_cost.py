@@ -23,10 +23,11 @@ into a 64 KiB table (ns per element; the loop vectorises with gathers where the 
 them) and (2) the interaction on the dam break of ``configs/dam_break.toml`` (23,018
 particles, after 3 steps) in float32 and float64, median over ``--calls`` calls. Targets run
 interleaved ``--repeat`` times, because a shared machine's speed drifts within minutes; the
-table gives medians and each target's ratio to ``host``. JSON in
-``benchmarks/results/gather_cost.json``.
+table gives medians and each target's ratio to ``host``, and how many gather instructions
+each target's compiled interaction holds. JSON in ``benchmarks/results/gather_cost.json``
+(``--out``).
 
-    .venv/bin/python benchmarks/gather_cost.py [--repeat 3] [--calls 40]
+    .venv/bin/python benchmarks/gather_cost.py [--repeat 3] [--calls 40] [--out PATH]
 
 To run a scene with another target: ``NUMBA_CPU_NAME=haswell wavecouple run SCENE`` (numba keys
 its cache on the target, so the first run compiles again).
@@ -95,6 +96,12 @@ def _worker(calls: int) -> dict:
         timed = time_steps(call, WARMUP_STEPS + calls, budget_s=0.0, min_steps=calls)
         out[f"interact_{name}_ms"] = 1e3 * timed["step_s"]
     out["pairs"] = int(m.cells.nl_count.sum())
+    # what the compiled interaction holds: a host build may have no gathers at all (LLVM tunes them
+    # away for AMD Zen 2, for one), whatever "gathers" says about the feature string
+    from sph.interaction import _interact_packed
+
+    loop = _interact_packed(m.params.kernel_id, m.params.visc_mode, m.params.ddt_mode)
+    out["gather_instructions"] = sum(loop.inspect_asm(sig).count("vgather") for sig in loop.signatures)
     return out
 
 
@@ -102,6 +109,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--calls", type=int, default=40)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "gather_cost.json"))
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     for flag, value in (("--repeat", args.repeat), ("--calls", args.calls)):
@@ -133,14 +141,16 @@ def main() -> None:
     med = {t: {k: statistics.median(r[k] for r in runs[t]) for k in keys} for t in TARGETS}
     rows = []
     for t in TARGETS:
-        row = {"target": t, **med[t]}
+        row = {"target": t, "gather_instructions": runs[t][-1]["gather_instructions"], **med[t]}
         for k in keys:
             row[k.replace("_ns", "").replace("_ms", "") + "_vs_host"] = med[t][k] / med["host"][k]
         rows.append(row)
-    print_table(rows, [("target", "{}"), ("gather_ns", "{:.2f}"), ("gather_vs_host", "{:.2f}"),
+    print_table(rows, [("target", "{}"), ("gather_instructions", "{}"), ("gather_ns", "{:.2f}"), ("gather_vs_host", "{:.2f}"),
                        ("interact_f32_ms", "{:.2f}"), ("interact_f32_vs_host", "{:.2f}"),
                        ("interact_f64_ms", "{:.2f}"), ("interact_f64_vs_host", "{:.2f}")])
-    path = write_json("gather_cost", {"repeat": args.repeat, "calls": args.calls, "threads": 1,
+    import llvmlite.binding as llvm
+
+    path = write_json(Path(args.out), {"llvm_host_cpu": llvm.get_host_cpu_name(), "repeat": args.repeat, "calls": args.calls, "threads": 1,
                                       "case": "dam_break, 23,018 particles, after 3 steps",
                                       "medians": rows, "runs": runs})
     print(f"wrote {path}")
