@@ -54,12 +54,9 @@ def run_model(overrides: list[str]):
     period = scene.wave.period
     m.dt = period / int(round(period / m.dt))
     xg = np.array(scene.gauges.x)
-    ts, es = [], []
-    for _ in range(int(round(scene.run.duration / m.dt))):
-        m.time_step()
-        ts.append(m.time)
-        es.append(m.eta_at(xg))
-    return np.array(ts), np.array(es), period, xg
+    series = []
+    m.run(scene.run.duration, callback=lambda model: series.append((model.time, model.eta_at(xg))))
+    return np.array([t for t, _ in series]), np.array([e for _, e in series]), period, xg
 
 
 def amplitudes(t, y, t0: float, width: float, omega: float, n: int = 5) -> np.ndarray:
