@@ -1,13 +1,14 @@
 """Whether numba's on-disk cache already holds a package's kernels for this process's target.
 
 numba (``cache=True``) keeps, per function, an index file ``<module>.<function>-<line>.py311.nbi``
-beside compiled ``.nbc`` files, in ``NUMBA_CACHE_DIR/<dir>_<sha1 of dir>`` when that variable is
-set, else in the source folder's ``__pycache__`` (or a user-wide folder where that is read-only). The index is a pickled numba version, then a
-pickled ``(source stamp, overloads)``: the stamp is the SHA-256 of the source file (numba 0.68,
-``numba/core/caching.py``; earlier versions stored its ``(st_mtime, st_size)``), and each overload's key carries the codegen's "magic tuple"
-``(triple, CPU name, feature string)``. A kernel compiled for other CPU features (such as the
-build without gathers that :mod:`coupler.gathers` chooses) or from an older source is compiled
-again. This module reads the same files so that ``wavecouple check`` can say when a run compiles.
+beside compiled ``.nbc`` files: in ``NUMBA_CACHE_DIR/<dir>_<sha1 of dir>`` when that variable is
+set, else in the source folder's ``__pycache__`` (or a user-wide folder where that is read-only).
+The index is a pickled numba version, then a pickled ``(source stamp, overloads)``. The stamp is
+the SHA-256 of the source file (numba 0.68, ``numba/core/caching.py``; earlier versions stored its
+``(st_mtime, st_size)``), and each overload's key carries the codegen's "magic tuple" ``(triple,
+CPU name, feature string)``. A kernel compiled for other CPU features (such as the build without
+gathers that :mod:`coupler.gathers` chooses) or from an older source is compiled again. This
+module reads the same files so that ``wavecouple check`` can say when a run compiles.
 """
 from __future__ import annotations
 
@@ -71,9 +72,9 @@ def index_matches(index: Path, stamps: set, cpu: tuple[str, str]) -> bool:
             if pickle.load(f) != numba.__version__:
                 return False
             stamp, overloads = pickle.loads(f.read())
-    except Exception:   # noqa: BLE001 - a foreign or truncated file: numba would not use it either
+        return stamp in stamps and any(tuple(key[1][1:]) == tuple(cpu) for key in overloads)
+    except Exception:   # noqa: BLE001 - a foreign, truncated or other-layout file: numba would not use it
         return False
-    return stamp in stamps and any(tuple(key[1][1:]) == tuple(cpu) for key in overloads)
 
 
 def holds_kernels(package: str, cpu: tuple[str, str] | None = None) -> bool:
