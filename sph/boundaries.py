@@ -107,7 +107,8 @@ def corrected_sums(gx, gz, pos, rho, mass, ptype, fluid_only, strip_start, lo, s
             keep = (r2 < support2) & (t != 1) & ((t == 0) | (not fluid_only))
             r = np.sqrt(r2)
             rb = rho[b]
-            v = mass[b] / rb if keep else 0.0
+            v = mass[b] / rb       # loaded for every candidate: a load under the condition kept
+            v = v if keep else 0.0  # the loop scalar on AMD Zen 2 (LLVM cannot speculate it)
             vw = v * kernels.w_nb(kernel_id, r, h)
             f = kernels.f_nb(kernel_id, r, h)
             fac = v * f if r2 >= 1e-18 else 0.0
