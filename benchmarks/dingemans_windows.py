@@ -44,12 +44,10 @@ FLAT_DEPTH = 0.8     # m, the flume's depth before and after the bar
 MEAN_LEVEL = 0.8     # m, the data's still-water reading (tests/data/README.md)
 
 
-def run_model(overrides: list[str]):
+def run_model(scene):
     """(t, eta[time, gauge], period, gauge x in the experiment's frame) of the scene's far field."""
-    from coupler.scene import load_scene
     from potential_flow.model import PotentialFlowModel
 
-    scene = load_scene(SCENE, overrides)
     m = PotentialFlowModel.from_scene(scene)
     period = scene.wave.period
     m.dt = period / int(round(period / m.dt))
@@ -91,7 +89,14 @@ def main() -> None:
     args = ap.parse_args()
     if not 0 < args.band < 1:
         ap.error(f"--band {args.band}: allowed is a fraction between 0 and 1")
-    tm, em, period, _ = run_model(args.overrides)
+    from coupler.scene import load_scene
+    from coupler.schema import SceneError
+
+    try:
+        scene = load_scene(SCENE, args.overrides)
+    except SceneError as exc:
+        ap.error(f"--set: {exc}")
+    tm, em, period, _ = run_model(scene)
     omega = 2 * math.pi / period
     d = np.loadtxt(DATA, delimiter=",", skiprows=1)
     td, ed = d[:, 0], d[:, 1:] - MEAN_LEVEL

@@ -59,7 +59,7 @@ def _worker(calls: int) -> dict:
     import numpy as np
     from numba import njit
 
-    from coupler.gathers import compiled_with_gathers
+    from coupler.gathers import compiled_with_gathers, gather_instructions
     from coupler.measure import WARMUP_STEPS, time_steps
     from coupler.scene import load_scene
     from sph.interaction import interact
@@ -100,8 +100,8 @@ def _worker(calls: int) -> dict:
     # away for AMD Zen 2, for one), whatever "gathers" says about the feature string
     from sph.interaction import _interact_packed
 
-    loop = _interact_packed(m.params.kernel_id, m.params.visc_mode, m.params.ddt_mode)
-    out["gather_instructions"] = sum(loop.inspect_asm(sig).count("vgather") for sig in loop.signatures)
+    out["gather_instructions"] = gather_instructions(_interact_packed(m.params.kernel_id, m.params.visc_mode,
+                                                                      m.params.ddt_mode))
     return out
 
 
@@ -145,14 +145,15 @@ def main() -> None:
         for k in keys:
             row[k.replace("_ns", "").replace("_ms", "") + "_vs_host"] = med[t][k] / med["host"][k]
         rows.append(row)
-    print_table(rows, [("target", "{}"), ("gather_instructions", "{}"), ("gather_ns", "{:.2f}"), ("gather_vs_host", "{:.2f}"),
-                       ("interact_f32_ms", "{:.2f}"), ("interact_f32_vs_host", "{:.2f}"),
+    print_table(rows, [("target", "{}"), ("gather_instructions", "{}"), ("gather_ns", "{:.2f}"),
+                       ("gather_vs_host", "{:.2f}"), ("interact_f32_ms", "{:.2f}"), ("interact_f32_vs_host", "{:.2f}"),
                        ("interact_f64_ms", "{:.2f}"), ("interact_f64_vs_host", "{:.2f}")])
     import llvmlite.binding as llvm
 
-    path = write_json(Path(args.out), {"llvm_host_cpu": llvm.get_host_cpu_name(), "repeat": args.repeat, "calls": args.calls, "threads": 1,
-                                      "case": "dam_break, 23,018 particles, after 3 steps",
-                                      "medians": rows, "runs": runs})
+    path = write_json(Path(args.out), {"llvm_host_cpu": llvm.get_host_cpu_name(), "repeat": args.repeat,
+                                       "calls": args.calls, "threads": 1,
+                                       "case": "dam_break, 23,018 particles, after 3 steps",
+                                       "medians": rows, "runs": runs})
     print(f"wrote {path}")
 
 

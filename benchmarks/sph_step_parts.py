@@ -59,12 +59,17 @@ def main() -> None:
         if value < 1:
             ap.error(f"{flag} {value}: allowed is a whole number >= 1")
     from coupler.scene import load_scene
+    from coupler.schema import SceneError
     from sph.boundaries import ghost_density
     from sph.eos import pressure_nb
     from sph.interaction import interact
     from sph.model import SPHModel
 
-    m = SPHModel.from_scene(load_scene(SCENE, args.overrides))
+    try:
+        scene = load_scene(SCENE, args.overrides)
+    except SceneError as exc:
+        ap.error(f"--set: {exc}")
+    m = SPHModel.from_scene(scene)
     for _ in range(args.warm):
         m.step()
     ps, c = m.particles, m.cells

@@ -99,6 +99,13 @@ def host_features() -> str:
     return llvm.get_host_cpu_features().flatten()
 
 
+def gather_instructions(dispatcher) -> int:
+    """Gather instructions (``vgather*``) in the assembly of every signature a numba
+    dispatcher has compiled in this process (not for one loaded from numba's cache, whose
+    assembly numba does not keep)."""
+    return sum(dispatcher.inspect_asm(sig).count("vgather") for sig in dispatcher.signatures)
+
+
 def no_gather_features() -> str:
     """The host's feature string with :data:`NO_GATHER_FEATURE` (``NUMBA_CPU_FEATURES`` of a
     build without gathers)."""
@@ -185,8 +192,7 @@ def _worker() -> dict:
         t0 = time.perf_counter()
         record_loop(D, nl)
         times.append(time.perf_counter() - t0)
-    asm = record_loop.inspect_asm(record_loop.signatures[0])
-    return {"ns_per_pair": 1e9 * min(times) / nl.size, "gather_instructions": asm.count("vgather")}
+    return {"ns_per_pair": 1e9 * min(times) / nl.size, "gather_instructions": gather_instructions(record_loop)}
 
 
 def _run_worker(no_gathers: bool) -> dict:

@@ -63,7 +63,7 @@ def test_cache_is_keyed_and_reused(monkeypatch, tmp_path):
 
 _COUNT = """
 import os, sys
-from coupler.gathers import choose
+from coupler.gathers import choose, gather_instructions
 c = choose()
 if len(sys.argv) > 1:   # tune for another CPU after the choice, which keeps its feature string
     import numba
@@ -73,7 +73,7 @@ from sph.interaction import DDT_FOURTAKAS, VISC_LAMINAR, _interact_packed
 loop = _interact_packed(0, VISC_LAMINAR, DDT_FOURTAKAS)   # Wendland, laminar: as configs/coupled_stokes2.toml
 f, i1 = t.float64[::1], t.int32[::1]
 loop.compile((f, t.int8[::1], t.int64[::1], i1, t.int32[:, ::1], t.int64, f, f, t.float64[:, ::1], f))
-print(c.gathers, sum(loop.inspect_asm(sig).count("vgather") for sig in loop.signatures))
+print(c.gathers, gather_instructions(loop))
 """
 
 

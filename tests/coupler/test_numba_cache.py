@@ -5,6 +5,7 @@ target once per process); the index files it leaves must count for this process'
 and stop counting for another CPU feature string or once the source changes, as numba's own
 loader decides (it compiles again in both cases).
 """
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -34,8 +35,6 @@ def _compile(root, name="tinykernels", env=None):
 
 @pytest.mark.parametrize("cache_dir", [True, False], ids=["NUMBA_CACHE_DIR", "__pycache__"])
 def test_a_cache_numba_wrote_counts_for_its_own_target_only(tmp_path, monkeypatch, cache_dir):
-    import os
-
     if cache_dir:
         monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     else:
@@ -55,8 +54,6 @@ def test_a_cache_numba_wrote_counts_for_its_own_target_only(tmp_path, monkeypatc
 def test_the_user_wide_folder_of_a_read_only_install_counts(tmp_path, monkeypatch):
     """Where a package's __pycache__ is not writable numba caches in its user-wide folder,
     under the same sub-folder name as under NUMBA_CACHE_DIR (tested above against numba)."""
-    import os
-
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.syspath_prepend(str(tmp_path))
     pkg = _package(tmp_path)
@@ -85,8 +82,6 @@ def test_a_foreign_or_truncated_index_does_not_count(tmp_path, monkeypatch):
 def test_the_build_without_gathers_is_a_first_run_of_its_own(tmp_path, monkeypatch):
     """check's first-run estimate asks for the kernels of the build it will run (the numba
     target after coupler.gathers' choice), not for any kernels."""
-    import os
-
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.syspath_prepend(str(tmp_path))
     _package(tmp_path)
