@@ -60,7 +60,8 @@ def _tell_peer(link, exc: BaseException) -> None:
 
 
 def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_comm,
-                      restart_key: str | None = None) -> dict:
+                      restart_key: str | None = None, built: dict | None = None) -> dict:
+    """The far-field rank's run; ``built["model"]`` is its model once built (the time a stop is at)."""
     from coupler.coupled import build_farfield_for_coupling
     from coupler.farfield_run import FarfieldDriver
     from coupler.restart import attach_checkpoints, output_files, restore
@@ -71,6 +72,8 @@ def run_farfield_rank(scene, out: Path, progress: bool, comm, peer: int, role_co
     try:   # any failure, from the build on, must reach the SPH rank, or it waits for ever
         with output_files(resume=restart_key is not None) as files:
             model, writers = build_farfield_for_coupling(scene, out)
+        if built is not None:
+            built["model"] = model
         grid = interface_grid_for(scene)
         interval = exchange_interval(scene, model.dt)
         doc = handshake_document(scene, grid, 0.0, interval)
@@ -180,16 +183,23 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
     # the SPH rank keeps run_info.json (it writes the run's summary there)
     built: dict = {}
 
+    def model_time():
+        model = built.get("model")
+        return None if model is None else float(model.time)
+
+    def at(form=" at t = {:.4f} s"):
+        t = model_time()
+        return "" if t is None else form.format(t)
+
     def mark(status, reason=None):
         if role == "sph":
-            model = built.get("model")
-            run_status.end(out, status, None if model is None else float(model.time), reason)
+            run_status.end(out, status, model_time(), reason)
 
     if role == "sph":
         run_status.begin(out, scene.hash, restarted=restart_key is not None)
     try:
         if role == "farfield":
-            info = run_farfield_rank(scene, out, False, comm, peer, role_comm, restart_key)
+            info = run_farfield_rank(scene, out, False, comm, peer, role_comm, restart_key, built)
         else:
             info = run_sph_rank(scene, out, progress, comm, peer, role_comm, restart_key, built)
         # the waits span the rank's whole run (handshake, the SPH's wait for the wave before its
@@ -202,17 +212,17 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
         return EXIT_BAD_INPUT
     except CouplingError as exc:
         mark("stopped", f"coupled job stopped: {exc}")
-        print(f"{prefix} ({role}): coupled job stopped: {exc}", file=sys.stderr)
+        print(f"{prefix} ({role}): coupled job stopped: {exc}{at(' (this rank at t = {:.4f} s)')}", file=sys.stderr)
         return exc.code or EXIT_STOPPED
     except (KeyboardInterrupt, Exception) as exc:
         stop = interruption(exc)
         if stop is not None:
             code, what = stop
             mark("interrupted", what)
-            print(f"{prefix} ({role}): {what}; outputs so far are in {out}", file=sys.stderr)
+            print(f"{prefix} ({role}): {what}{at()}; outputs so far are in {out}", file=sys.stderr)
             return code
         mark("stopped", f"{type(exc).__name__}: {exc}")
-        print(f"{prefix} ({role}): failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"{prefix} ({role}): failed: {type(exc).__name__}: {exc}{at(' (this rank at t = {:.4f} s)')}", file=sys.stderr)
         if not stopped(exc):
             traceback.print_exc()
         return EXIT_STOPPED

@@ -26,7 +26,7 @@ def check_combinations(s) -> None:
     for rule in (_sections_need_their_model, _one_gravity, _coupling_needs_an_inlet, _file_only_with_file_transport,
                  _periodic_far_field_has_no_inlet, _relaxation_needs_a_generation_zone,
                  _fixed_dt_within_courant_limit, _smoothing_window_fits_the_grid,
-                 _outlet_leaves_fluid, _frames_resolve_the_period, _interface_not_finer_than_particles):
+                 _outlet_leaves_fluid, _surface_gauges_in_the_fluid, _frames_resolve_the_period, _interface_not_finer_than_particles):
         rule(s)
 
 
@@ -127,6 +127,23 @@ def _outlet_leaves_fluid(s) -> None:
         raise SceneError(key, value, f"short enough to leave at least the kernel support 2h = {sph.support:.4g} m "
                                      f"of fluid in the {sph.tank_length:g} m tank (InOut U+'s outlet takes "
                                      f"max(damping_length, buffer width) at its end; {fluid:.4g} m left)")
+
+
+def _surface_gauges_in_the_fluid(s) -> None:
+    """InOut U+ measures eta_SPH ``gauge_offset`` dp inside the fluid from the inlet (and from
+    the outlet): both gauges must lie in the fluid [0, x_out], each on its own half, where
+    the inlet and the outlet use them (``sph.inlet_u.InOutUPlus``)."""
+    sph = s.sph
+    if sph is None or sph.inlet != "inout_u_plus":
+        return
+    from sph.inlet_geometry import outlet_position
+
+    x_out = outlet_position(sph)
+    largest = 0.5 * x_out / sph.dp
+    if sph.gauge_offset > largest:
+        raise SceneError("sph.gauge_offset", sph.gauge_offset,
+                         f"at most {largest:.4g} (dp): the gauges sit gauge_offset dp inside the fluid from the "
+                         f"inlet and from the outlet, each on its own half of the {x_out:.4g} m of fluid")
 
 
 def _frames_resolve_the_period(s) -> None:

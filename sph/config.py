@@ -34,7 +34,10 @@ class SPHSection(Section):
                                            "uses the density found at t^n; measured 9.6 % less wall time on "
                                            "stokes2_intermediate at dp 0.04)")
     rho0: float = option(1000.0, gt=0.0, units="kg m-3", doc="reference density")
-    gamma: float = option(7.0, ge=1.0, doc="Tait exponent")
+    gamma: float = option(7.0, ge=1.0, le=20.0,
+                          doc="Tait exponent (7 for water, Monaghan 1994); the step is set by c0, while the "
+                              "local sound speed c0 (rho/rho0)^((gamma-1)/2) at a 5 % compression is 1.16 c0 "
+                              "at 7 and 1.59 c0 at 20")
     gravity: float = option(9.81, ge=1e-3, le=100.0, units="m s-2", doc="gravitational acceleration")
     tank_length: float = option(1.0, gt=0.0, le=1e4, units="m", doc="tank length (x from 0)")
     tank_height: float = option(1.5, gt=0.0, le=1e4, units="m", doc="tank wall height (z from the bed)")

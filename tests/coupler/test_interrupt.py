@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -97,6 +98,9 @@ def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
     assert rc == EXIT_INTERRUPTED     # mpiexec passes the ranks' 130 on
     info = json.loads((out / "run_info.json").read_text())   # the SPH rank's time it stopped at
     assert info["status"] == "interrupted" and info["stopped_at_s"] > 0.0
+    said = dict(re.findall(r"\((farfield|sph)\): interrupted[^\n]* at t = ([0-9.]+) s", err))
+    assert set(said) == {"farfield", "sph"}, err            # each rank names the time it stopped at
+    assert float(said["sph"]) == pytest.approx(info["stopped_at_s"], abs=1e-4)
     for name in ("farfield.nc", "kinematics.nc", "sph_gauges.nc", "sph_diagnostics.nc"):
         with xr.open_dataset(out / name, engine="h5netcdf") as ds:
             assert ds.sizes["time"] >= 1

@@ -37,6 +37,9 @@ REFUSED = [
     ("farfield_stokes2", ["sph.dp=0.05", "sph.tank_length=1.0", "sph.water_depth=0.5", "sph.tank_height=0.8"],
      "sph.inlet"),                                  # the plan said "beside it"; the run built the tank only
     ("stokes2_intermediate", ["sph.column_width=1.0", "sph.column_height=0.5"], "sph.column_width"),
+    # session 30: the InOut U+ gauge beyond the fluid (accepted; the gauge then saw no water)
+    ("stokes2_intermediate", ["sph.inlet=inout_u_plus", "sph.gauge_offset=1e6"], "sph.gauge_offset"),
+    ("stokes2_intermediate", ["sph.gamma=1000"], "sph.gamma"),                        # accepted
 ]
 
 
@@ -54,9 +57,26 @@ def test_refused_with_the_key_to_change(scene, sets, key):
     ("coupled_stokes2", ["coupling.exchange_interval=0.25"]),         # T / 8
     ("coupled_stokes2", ["coupling.interface_dx=0.004"]),             # dp / 10
     ("farfield_stokes2", ["wave.depth=29.0"]),                        # k h = 29.2
+    ("stokes2_intermediate", ["sph.gamma=20"]),
 ])
 def test_limits_themselves_are_allowed(scene, sets):
     load_scene(CONFIGS / f"{scene}.toml", sets)
+
+
+def test_inout_gauges_may_meet_in_the_middle_of_the_fluid():
+    """The largest gauge_offset puts both InOut U+ gauges on the fluid's midpoint, where the
+    inlet builds them (sph.inlet_u.InOutUPlus: x_in = offset dp, x_out - offset dp)."""
+    from sph.inlet_geometry import outlet_position
+
+    base = load_scene(CONFIGS / "stokes2_intermediate.toml", ["sph.inlet=inout_u_plus"]).sph
+    x_out = outlet_position(base)
+    largest = 0.5 * x_out / base.dp
+    sph = load_scene(CONFIGS / "stokes2_intermediate.toml",
+                     ["sph.inlet=inout_u_plus", f"sph.gauge_offset={largest!r}"]).sph
+    assert sph.gauge_offset * sph.dp == pytest.approx(x_out - sph.gauge_offset * sph.dp)
+    with pytest.raises(SceneError):
+        load_scene(CONFIGS / "stokes2_intermediate.toml", ["sph.inlet=inout_u_plus",
+                                                           f"sph.gauge_offset={largest * 1.001!r}"])
 
 
 def test_deep_water_limit_is_where_raschii_still_evaluates():
