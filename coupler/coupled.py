@@ -41,12 +41,18 @@ def interface_dx(scene) -> float:
 
 
 def interface_grid_for(scene) -> InterfaceGrid:
-    """Columns covering the buffer [-W, 0] (plus a wave height either side), SPH x shifted to the source frame."""
+    """Columns covering the buffer [-W, 0] (plus a wave height and dp either side), SPH x shifted
+    to the source frame. With InOut U+ they reach at least its inlet gauge at gauge_offset dp,
+    where it reads the target eta from the grid (beyond the last column the grid clamps, and
+    at dp 0.04 with gauge_offset 6 the target was then 5.9 mm, 15 % of the amplitude, off)."""
     sph = scene.sph
     off = x_offset(scene)
     margin = scene.wave.height + sph.dp
+    right = margin
+    if sph.inlet == "inout_u_plus":
+        right = max(margin, sph.gauge_offset * sph.dp)
     levels = scene.coupling.interface_levels if scene.coupling is not None else 24
-    return InterfaceGrid.for_buffer(off - sph.resolved_buffer_width - margin, off + margin, interface_dx(scene),
+    return InterfaceGrid.for_buffer(off - sph.resolved_buffer_width - margin, off + right, interface_dx(scene),
                                     depth=scene.wave.depth, crest=scene.wave.height, n_levels=levels)
 
 

@@ -476,3 +476,31 @@ def test_inout_outlet_waits_until_the_far_field_wave_can_reach_it():
     (start, duration), = outlet_ramps(plain, 2.0)
     assert start == pytest.approx(2.0 / cg, rel=1e-9)
     assert duration == pytest.approx(plain.sph.ramp_periods * w.period, rel=1e-12)
+
+
+@pytest.mark.parametrize("dp, gauge_offset", [(0.04, 6.0), (0.05, 3.0), (0.02, 8.0)])
+def test_inout_target_eta_is_the_wave_at_its_gauge(dp, gauge_offset):
+    """InOut U+ reads its target eta at the inlet gauge (gauge_offset dp inside the fluid) from
+    the interface grid. The grid used to end a wave height and dp past the interface, and
+    beyond its last column it clamps: at dp 0.04 and gauge_offset 6 the target was 5.9 mm
+    (15 % of the amplitude) off (session 30's review). Reference: raschii's eta at the gauge."""
+    from coupler.coupled import attach_inlet, interface_grid_for, target_wave, x_offset
+    from coupler.scene import load_scene
+    from coupler.sources import AnalyticSource
+    from sph.inlets import build_flume
+
+    scene = load_scene(ROOT / "configs" / "stokes2_intermediate.toml",
+                       ["sph.inlet='inout_u_plus'", f"sph.dp={dp}", f"sph.gauge_offset={gauge_offset}"])
+    model = build_flume(scene.sph)
+    wave = target_wave(scene)
+    grid = interface_grid_for(scene)
+    attach_inlet(scene, model, None, source=AnalyticSource(wave, grid, 0.02))
+    inlet = model.boundary_conditions[-1]
+    x = inlet.x_gauge_in
+    assert x == pytest.approx(gauge_offset * dp)
+    a = 0.5 * scene.wave.height
+    for t in np.linspace(0.0, wave.period, 9):
+        got = float(np.ravel(inlet.kin.eta(np.array([x]), t))[0])
+        exact = float(np.ravel(wave.eta(np.array([x + x_offset(scene)]), t))[0])
+        # linear interpolation between columns L/64 apart: (k dx)^2 / 8 = 0.12 % of the amplitude
+        assert abs(got - exact) < 0.005 * a, (t, got, exact)
