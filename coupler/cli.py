@@ -215,8 +215,13 @@ def _load(args):
         if bad_id is not None:
             raise bad_id
     for section in sections_added_by(args.scene, args.overrides):
+        what = ""
+        if section in ("farfield", "sph"):
+            what = f", and the run builds a {'far field' if section == 'farfield' else 'SPH subdomain'} it did not"
+            if section == "farfield" and scene.sph is not None and scene.sph.inlet != "none":
+                what += " (the SPH inlet is then fed by it instead of the analytic wave)"
         print(f"wavecouple: note: --set adds a [{section}] section that {args.scene} does not have; its other "
-              "keys take their defaults", file=sys.stderr)
+              f"keys take their defaults{what}", file=sys.stderr)
     return scene
 
 
@@ -285,7 +290,9 @@ def cmd_check(args) -> int:
                 print(f"  {k} = {value:.6g}  ({rule})")
     w = report["wave"]
     if w is not None:
-        print(f"wave: H = {w['height']:.4g} m, L ~ {w['length']:.4g} m (the theory's, nonlinear), {100 * w['fraction_of_limit']:.1f} % of "
+        kind = "linear" if scene.wave.theory == "airy" else "nonlinear"
+        print(f"wave: H = {w['height']:.4g} m, L ~ {w['length']:.4g} m ({kind}, from the theory), "
+              f"{100 * w['fraction_of_limit']:.1f} % of "
               f"the highest steady wave ({w['limiting_height']:.4g} m at this L), Ursell number {w['ursell']:.3g}")
     print("builds:")
     for line in report["builds"]:

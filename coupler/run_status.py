@@ -77,7 +77,9 @@ def status_line(out: Path) -> str | None:
     if status == "running":
         return "the run is still going, or it died without marking its end (run_info.json says 'running')"
     at = info.get("stopped_at_s")
-    where = f" at t = {at:.4g} s" if isinstance(at, (int, float)) else ""
+    # the model's last completed time; an instability names the time of the step or stage
+    # that failed (one step later) in its own reason
+    where = f" after its step to t = {at:.4g} s" if isinstance(at, (int, float)) else ""
     reason = info.get("stop_reason")
     why = f" ({reason})" if reason and reason != status else ""
-    return f"the run was {status}{where}{why}: its files end there"
+    return f"the run was {status}{why}{where}"

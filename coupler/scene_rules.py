@@ -19,14 +19,18 @@ MIN_FRAMES_PER_PERIOD = 8
 MIN_INTERFACE_SPACING_DP = 0.1
 #: the far field's Courant limit (``farfield.courant``'s own range)
 MAX_COURANT = 10.0
+#: RK4's stability limit on the imaginary axis, |omega dt| <= 2 sqrt(2): the linearised
+#: free-surface equations have eigenvalues +-i omega(k) (Zakharov; e.g. Engsig-Karup et al. 2009)
+RK4_IMAGINARY_LIMIT = 2.0 * math.sqrt(2.0)
 
 
 def check_combinations(s) -> None:
     """Every rule below, in the order a user would fix them."""
     for rule in (_sections_need_their_model, _one_gravity, _coupling_needs_an_inlet, _file_only_with_file_transport,
                  _periodic_far_field_has_no_inlet, _relaxation_needs_a_generation_zone,
-                 _fixed_dt_within_courant_limit, _smoothing_window_fits_the_grid,
-                 _outlet_leaves_fluid, _surface_gauges_in_the_fluid, _frames_resolve_the_period, _interface_not_finer_than_particles):
+                 _fixed_dt_within_courant_limit, _rk4_steps_the_shortest_wave, _smoothing_window_fits_the_grid,
+                 _outlet_leaves_fluid, _surface_gauges_in_the_fluid, _flat_bed_under_the_inlet,
+                 _frames_resolve_the_period, _interface_not_finer_than_particles):
         rule(s)
 
 
@@ -101,6 +105,42 @@ def _fixed_dt_within_courant_limit(s) -> None:
                                                f"(here {c * ff.dt / dx:.3g}; c = {c:.4g} m/s, dx = {dx:.4g} m)")
 
 
+def nyquist_frequency(s, dx: float) -> float:
+    """omega_N = sqrt(g k_N tanh(k_N h_max)), k_N = pi / dx: the linear frequency of the grid's
+    shortest wave over the deepest water of the far field, the largest |eigenvalue| of the
+    linearised free-surface equations. Finite differences see k_N as a smaller modified
+    wavenumber, so for them this is an upper bound (measured on ``farfield_stokes2``: the limit
+    it gives, dt = 0.291 s, against stable at 0.30 s and unstable at 0.35 s over 40 s)."""
+    depth = s.wave.depth
+    if s.bathymetry is not None:
+        depth = max(depth, max(s.bathymetry.h))
+    k = math.pi / dx
+    return math.sqrt(s.wave.gravity * k * math.tanh(k * depth))
+
+
+def _rk4_steps_the_shortest_wave(s) -> None:
+    """The step the run takes (``farfield.dt``, or the Courant step shortened to divide the
+    output interval) within RK4's stability limit for the grid's shortest wave: beyond it that
+    wave grows from round-off, and the run stopped with "wave breaking" a few periods in."""
+    from coupler.cost import farfield_cost
+
+    ff = s.farfield
+    if ff is None or s.wave is None:
+        return
+    grid = farfield_cost(s)
+    dt, dx, c = grid["dt"], grid["dx"], grid["c"]
+    omega = nyquist_frequency(s, dx)
+    dt_max = RK4_IMAGINARY_LIMIT / omega
+    if dt <= dt_max * (1 + 1e-9):
+        return
+    why = (f"RK4 is stable for omega dt <= 2 sqrt(2), and the grid's shortest wave (2 dx = {2 * dx:.4g} m) has "
+           f"omega = {omega:.4g} 1/s here")
+    if ff.dt is not None:
+        raise SceneError("farfield.dt", ff.dt, f"<= {dt_max:.4g} s: {why}")
+    raise SceneError("farfield.courant", ff.courant, f"<= {dt_max * c / dx:.3g} (a step of at most {dt_max:.4g} s; "
+                                                     f"this one takes {dt:.4g} s): {why}")
+
+
 def _smoothing_window_fits_the_grid(s) -> None:
     from coupler.cost import farfield_cost
 
@@ -144,6 +184,31 @@ def _surface_gauges_in_the_fluid(s) -> None:
         raise SceneError("sph.gauge_offset", sph.gauge_offset,
                          f"at most {largest:.4g} (dp): the gauges sit gauge_offset dp inside the fluid from the "
                          f"inlet and from the outlet, each on its own half of the {x_out:.4g} m of fluid")
+
+
+def _flat_bed_under_the_inlet(s) -> None:
+    """The SPH tank has a flat bed at ``sph.water_depth``; a far-field bathymetry must be at that
+    depth under every interface column, or the inlet imposes the kinematics of other water
+    (a 0.6 m deep far field at the inlet fed a 1.0 m deep tank, extrapolated below its bed)."""
+    if s.sph is None or s.sph.inlet == "none" or s.farfield is None or s.bathymetry is None:
+        return
+    import numpy as np
+
+    from coupler.coupled import interface_grid_for
+
+    grid = interface_grid_for(s)
+    x0, x1 = float(grid.x[0]), float(grid.x[-1])
+    bx, bh = np.asarray(s.bathymetry.x, float), np.asarray(s.bathymetry.h, float)
+    inside = (bx > x0) & (bx < x1)
+    xs = np.concatenate(([x0, x1], bx[inside]))
+    h = np.interp(xs, bx, bh)
+    worst = int(np.argmax(np.abs(h - s.sph.water_depth)))
+    tol = 1e-6 * s.sph.water_depth
+    if abs(h[worst] - s.sph.water_depth) > tol:
+        raise SceneError("bathymetry.h", list(s.bathymetry.h),
+                         f"a depth of sph.water_depth = {s.sph.water_depth:g} m under the SPH inlet's interface "
+                         f"columns, x = {x0:.4g} .. {x1:.4g} m (the SPH tank's bed is flat); it is "
+                         f"{h[worst]:.4g} m at x = {xs[worst]:.4g} m")
 
 
 def _frames_resolve_the_period(s) -> None:

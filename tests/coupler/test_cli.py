@@ -226,13 +226,28 @@ def test_run_writes_cf_outputs_with_the_scene(tmp_path, capsys):
         assert "x" in ds.coords and ds.sizes["gauge"] == 2 and "eta_target" in ds
 
 
-def test_unstable_run_stops_with_exit_3_and_readable_outputs(tmp_path, capsys):
+def test_a_step_past_rk4s_limit_is_refused_before_work(tmp_path, capsys):
+    """Courant 8 used to run until the grid's shortest wave had grown from round-off and the
+    breaking guard stopped it (exit 3, "wave breaking"); it is refused now, naming the key."""
     out = tmp_path / "out"
     code = main(["run", str(scene_file(tmp_path, duration=40.0, courant=8.0)), "--out", str(out), "--quiet",
                  "--set", "run.output_interval=4.0"])
     err = capsys.readouterr().err
+    assert code == 2, err
+    assert "'farfield.courant' = 8.0 is not allowed" in err and "RK4" in err
+    assert not out.exists()
+
+
+def test_unstable_run_stops_with_exit_3_and_readable_outputs(tmp_path, capsys):
+    """The breaking guard (farfield.breaking_acceleration, here 0.02 g, below this wave's own
+    a omega^2 = 0.04 g) stops the run as a steep or unstable wave does: exit 3, where and why,
+    the records so far readable and finite."""
+    out = tmp_path / "out"
+    code = main(["run", str(scene_file(tmp_path, duration=40.0)), "--out", str(out), "--quiet",
+                 "--set", "farfield.breaking_acceleration=0.02"])
+    err = capsys.readouterr().err
     assert code == 3, err
-    assert "stopped" in err
+    assert "stopped" in err and "wave breaking" in err and " x = " in err
     with xr.open_dataset(out / "farfield.nc", engine="h5netcdf") as ds:
         assert ds.sizes["time"] >= 1
         assert bool(ds["eta"].notnull().all())  # never NaN in the outputs

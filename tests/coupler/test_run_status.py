@@ -24,12 +24,14 @@ def test_restart_keeps_the_first_part_and_a_stop_says_where(tmp_path):
     run_status.begin(tmp_path, "h")
     run_status.end(tmp_path, "interrupted", 12.5, "terminated (SIGTERM)")
     line = run_status.status_line(tmp_path)
-    assert "interrupted at t = 12.5 s" in line and "SIGTERM" in line
+    assert line.startswith("the run was interrupted (terminated (SIGTERM)) after its step to t = 12.5 s"), line
     run_status.begin(tmp_path, "h", restarted=True)
     info = json.loads((tmp_path / "run_info.json").read_text())
     assert info["status"] == "running" and info["restarted"] is True and "stopped_at_s" not in info
     run_status.end(tmp_path, "stopped", 20.0, "guard: density out of range")
-    assert "stopped at t = 20 s (guard: density out of range)" in run_status.status_line(tmp_path)
+    # the reason of an instability names the failed step's time, one step past the last completed
+    assert run_status.status_line(tmp_path) == ("the run was stopped (guard: density out of range) after its "
+                                                "step to t = 20 s")
 
 
 def test_older_folders_without_a_status_say_nothing(tmp_path):

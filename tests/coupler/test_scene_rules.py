@@ -40,6 +40,12 @@ REFUSED = [
     # session 30: the InOut U+ gauge beyond the fluid (accepted; the gauge then saw no water)
     ("stokes2_intermediate", ["sph.inlet=inout_u_plus", "sph.gauge_offset=1e6"], "sph.gauge_offset"),
     ("stokes2_intermediate", ["sph.gamma=1000"], "sph.gamma"),                        # accepted
+    # session 30's README review: a step past RK4's limit passed check, then "wave breaking" at 4 s
+    ("farfield_stokes2", ["farfield.dt=1.0", "run.output_interval=1.0"], "farfield.dt"),
+    ("farfield_stokes2", ["farfield.courant=8", "run.output_interval=4.0"], "farfield.courant"),
+    # ... and a far field 0.6 m deep at the inlet fed a 1.0 m deep SPH tank (exit 0)
+    ("coupled_stokes2", ["bathymetry.x=[0.0,10.0,12.0,40.0]", "bathymetry.h=[1.0,1.0,0.6,0.6]"], "bathymetry.h"),
+    ("coupled_stokes2", ["bathymetry.x=[0.0,13.0,40.0]", "bathymetry.h=[1.0,1.0,0.9]"], "bathymetry.h"),
 ]
 
 
@@ -53,7 +59,9 @@ def test_refused_with_the_key_to_change(scene, sets, key):
 
 @pytest.mark.parametrize("scene, sets", [
     ("farfield_stokes2", ["farfield.smoothing_window=97"]),           # nx = 97: the whole grid is allowed
-    ("farfield_stokes2", ["farfield.dt=1.2"]),                        # Courant 9.6
+    ("farfield_stokes2", ["farfield.dt=0.29", "run.output_interval=0.29"]),   # omega_N dt = 2.82
+    ("farfield_stokes2", ["farfield.points_per_wavelength=400", "farfield.dt=0.0499"]),   # Courant 9.98
+    ("coupled_stokes2", ["bathymetry.x=[0.0,6.0,9.0,12.5,40.0]", "bathymetry.h=[1.0,1.0,0.7,1.0,1.0]"]),
     ("coupled_stokes2", ["coupling.exchange_interval=0.25"]),         # T / 8
     ("coupled_stokes2", ["coupling.interface_dx=0.004"]),             # dp / 10
     ("farfield_stokes2", ["wave.depth=29.0"]),                        # k h = 29.2
