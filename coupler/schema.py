@@ -139,7 +139,9 @@ def _coerce(key: str, value: Any, tp, meta: dict) -> Any:
         return value
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
-            raise SceneError(key, value, "a list")
+            hint = f" in brackets, e.g. [{value!r}] (quoted on the command line: --set '{key}=[{value!r}]')" \
+                if isinstance(value, (int, float)) and not isinstance(value, bool) else ""
+            raise SceneError(key, value, "a list" + hint)
         n_min, n_max = meta.get("min_len"), meta.get("max_len")
         if n_min is not None and len(value) < n_min:
             raise SceneError(key, value, f"a list of at least {n_min} entries")

@@ -57,6 +57,7 @@ def test_base_scene_loads_and_is_frozen():
     ({"gauges__x": [-1.0]}, "gauges.x[0]", "x >= 0 (the far field starts at x = 0"),
     ({"gauges__x": [1.0, 30.0], "farfield__length": 25.0}, "gauges.x[1]", "0 <= x <= 25 m"),
     ({"gauges__x": ["a"]}, "gauges.x[0]", "number"),
+    ({"gauges__x": 15.0}, "gauges.x", "e.g. [15.0]"),      # one gauge without brackets (README review)
     ({"wave__theory": "airy", "wave__height": 0.15}, "wave.theory", "steepness"),
     # the key the user set, not the absorption zone's 2 L rule (user review)
     ({"farfield__length": 10.0}, "farfield.length", "longer than its relaxation zones"),
