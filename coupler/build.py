@@ -125,6 +125,34 @@ def _period_of(w) -> float:
 
 #: depth-limited breaking, H / h (McCowan 1894, the solitary wave's limit)
 BREAKER_INDEX = 0.78
+#: |R| of an absorption zone and the generated amplitude's error against each zone's length in
+#: wavelengths (session 30: a linear wave at kh = 1, 16 ppw, Courant 0.5, first harmonic fitted
+#: over the last 6 of 24 periods on 2 L of the interior, as tests/potential_flow/test_relaxation.py
+#: does; the absorption zone measured beside a 1.5 L generation zone, the generation zone beside 2 L)
+ABSORPTION_REFLECTION = {0.25: 0.747, 0.5: 0.299, 0.75: 0.174, 1.0: 0.082, 1.5: 0.018, 2.0: 0.0046}
+GENERATION_AMPLITUDE_ERROR = {0.25: -0.049, 0.5: +0.020, 1.0: +0.010, 2.0: 0.000}
+SHORTEST_QUIET_ABSORPTION_L = 1.5   # below it |R| > 1.8 %: issue 2 asks for < 2 %
+SHORTEST_QUIET_GENERATION_L = 1.0   # below it the amplitude is 2-5 % off
+
+
+def relaxation_zone_advice(scene) -> list[str]:
+    """A relaxation zone shorter than the measured quiet length, in this wave's wavelengths."""
+    lay = scene.farfield_layout()
+    L = lay["wavelength"]
+    lines = []
+    a = lay["absorption"] / L
+    if a < SHORTEST_QUIET_ABSORPTION_L:
+        refl = ", ".join(f"{100 * v:.2g} % at {k:g} L" for k, v in ABSORPTION_REFLECTION.items())
+        lines.append(f"farfield.absorption_zone = {lay['absorption']:.4g} m is {a:.2g} L of this wave: a zone this "
+                     f"short sends part of the wave back (measured |R| on a linear wave, kh = 1, 16 ppw: {refl}); "
+                     f"{SHORTEST_QUIET_ABSORPTION_L:g} L or more keeps it below 2 %")
+    g = lay["generation"] / L
+    if g < SHORTEST_QUIET_GENERATION_L:
+        errs = ", ".join(f"{100 * v:+.1f} % at {k:g} L" for k, v in GENERATION_AMPLITUDE_ERROR.items())
+        lines.append(f"farfield.generation_zone = {lay['generation']:.4g} m is {g:.2g} L of this wave: the wave "
+                     f"leaving a zone this short is off in height (measured on a linear wave, kh = 1, 16 ppw: "
+                     f"{errs})")
+    return lines
 
 
 def advice(scene, damping_reflection=None) -> list[str]:
@@ -167,6 +195,8 @@ def advice(scene, damping_reflection=None) -> list[str]:
                          f"{BREAKER_INDEX:g} = {w.height / BREAKER_INDEX:.3g} m: the wave (H = {w.height:g} m, "
                          "higher still after shoaling) breaks there, and potential flow stops at breaking "
                          "(farfield.breaking_filter smooths it instead)")
+    if ff is not None and ff.boundary == "relaxation" and w is not None:
+        lines += relaxation_zone_advice(scene)
     if ff is not None and ff.boundary != "periodic" and ff.nz <= ff.order + 1:
         lines.append(f"farfield.nz = {ff.nz} with farfield.order = {ff.order}: every sigma stencil spans the "
                      "whole column, and with walls or relaxation zones the nonlinear wave degrades (measured on "

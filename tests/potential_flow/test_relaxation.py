@@ -155,7 +155,7 @@ def test_local_variance_ratio_follows_the_remaining_wave():
 
 @lru_cache(maxsize=None)   # two tests share the Courant 0.5 run (CI time)
 def _absorption_reflection(courant: float, steps_per_period: float, periods: int = 24,
-                           long_wave: bool = False) -> tuple[float, float]:
+                           long_wave: bool = False, absorption_L: float = 2.0) -> tuple[float, float]:
     """|R / I| of the first harmonic in a flat relaxation flume (kh = 1, H/L = 1.6e-3, 16 ppw,
     a 1.5 L generation zone and a 2 L absorption zone), fitted over the last 6 periods on
     the interior [1.75 L, 3.75 L]; and |I| over the target amplitude."""
@@ -165,7 +165,7 @@ def _absorption_reflection(courant: float, steps_per_period: float, periods: int
         "run": {"duration": periods * 3.0},
         "wave": {"theory": "airy", "height": 0.01, "wavelength": L, "depth": 1.0},
         "farfield": {"boundary": "relaxation", "points_per_wavelength": 16, "courant": courant,
-                     "length": 6 * L, "generation_zone": 1.5 * L, "absorption_zone": 2 * L,
+                     "length": 6 * L, "generation_zone": 1.5 * L, "absorption_zone": absorption_L * L,
                      "relaxation_steps_per_period": steps_per_period,
                      "long_wave_absorption": long_wave}})
     m = PotentialFlowModel.from_scene(scene)
@@ -206,3 +206,24 @@ def test_long_wave_absorption_leaves_the_short_wave_reflection_alone():
     r_off, a_off = _absorption_reflection(0.5, 32.0)
     r_on, a_on = _absorption_reflection(0.5, 32.0, long_wave=True)
     assert r_on < 0.01 and abs(r_on - r_off) < 0.001 and abs(a_on - a_off) < 0.001
+
+
+def test_short_absorption_zones_reflect_as_the_advice_says():
+    """``coupler.build.relaxation_zone_advice`` warns below 1.5 L, where |R| passes 2 %
+    (issue 2's bound for the absorption zone); its table was measured on this flume."""
+    from coupler.build import ABSORPTION_REFLECTION, SHORTEST_QUIET_ABSORPTION_L, relaxation_zone_advice
+    from coupler.scene import scene_from_dict
+
+    r_short, _ = _absorption_reflection(0.5, 32.0, absorption_L=1.0)
+    r_quiet, _ = _absorption_reflection(0.5, 32.0, absorption_L=SHORTEST_QUIET_ABSORPTION_L)
+    assert r_short > 0.05 and r_quiet < 0.02
+    assert r_short == pytest.approx(ABSORPTION_REFLECTION[1.0], abs=0.005)
+
+    def advised(zone_L):
+        L = 2 * np.pi
+        scene = scene_from_dict({"run": {"duration": 10.0},
+                                 "wave": {"theory": "airy", "height": 0.01, "wavelength": L, "depth": 1.0},
+                                 "farfield": {"boundary": "relaxation", "absorption_zone": zone_L * L}})
+        return [line for line in relaxation_zone_advice(scene) if "absorption_zone" in line]
+
+    assert advised(1.0) and not advised(2.0)
