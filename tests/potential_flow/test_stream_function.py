@@ -101,7 +101,7 @@ def test_spectral_filter_keeps_resolved_modes_and_removes_nyquist():
 @pytest.mark.slow
 def test_50pct_twenty_periods_spectral_16ppw_filtered():
     """Fourier x-derivatives at 16 ppw without a filter: the error in the top modes grows
-    (1.26 % H by 20 T at Cr = 0.125); with the exponential filter 0.09 % H."""
+    (1.26 % H by 20 T at Cr = 0.125); with the exponential filter 0.07 % H."""
     m = periodic_stream_model(0.5, ppw=16, x_derivatives="spectral", courant=0.125,
                               spectral_filter=36.0)
     assert run_periods(m, 20) < 0.01
