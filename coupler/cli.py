@@ -242,6 +242,9 @@ def cmd_check(args) -> int:
         report["sph"] = sph_cost(scene)
         report["sph"]["damping_reflection"] = None if refl is None else refl.coefficient
     if args.measure or args.measure_seconds is not None:
+        # the probe times the scene's threads as they are: on a busy machine that is the setting
+        # the run's own advice would warn against, so check says it too (before the probe's time)
+        report["advice"] += _busy_machine_advice(scene)
         try:
             _measure(scene, report, BUDGET_S if args.measure_seconds is None else args.measure_seconds)
         except Exception as exc:   # a guard or an instability within the probe's few steps

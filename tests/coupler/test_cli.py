@@ -666,3 +666,19 @@ def test_check_marks_which_values_are_defaults_and_which_come_from_set(tmp_path,
     set_by = json.loads(capsys.readouterr().out)["set_by"]
     assert set_by["farfield"]["order"] == "--set" and set_by["farfield"]["rtol"] == "default"
     assert set_by["wave"]["height"] == "file"
+
+
+def test_check_measure_warns_of_a_busy_machine_as_the_run_would(monkeypatch, capsys):
+    """check --measure times the scene's threads as they are; when other processes keep the
+    cores busy it prints the run's own oversubscription advice (session 30's README review)."""
+    import coupler.cli as cli
+    import coupler.cpu as cpu
+
+    monkeypatch.setattr(cpu, "busy_cores", lambda sample_s=0.25: 2.0)
+    monkeypatch.setattr(cli, "_measure", lambda scene, report, budget: None)
+    scene = Path(__file__).resolve().parents[2] / "configs" / "stokes2_intermediate.toml"
+    assert main(["check", str(scene), "--measure"]) == 0
+    out = capsys.readouterr().out
+    assert any(line.startswith("advice: ") and "run.threads=" in line for line in out.splitlines()), out
+    assert main(["check", str(scene)]) == 0                       # without --measure: no sampling
+    assert "run.threads=" not in capsys.readouterr().out
