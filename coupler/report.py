@@ -129,48 +129,65 @@ def developed_start(scene: dict, wave, sph_gauges: bool) -> tuple[float, float]:
     return t0, offset
 
 
+def _gauge_rows(gfile: Path, keep_history: bool) -> tuple[list[dict] | None, object]:
+    """First-harmonic errors per gauge of one gauge file (``sph_gauges.nc`` or the far field's
+    ``gauges.nc``) against its ``eta_target``, from the developed wave's arrival on: (rows or
+    None, the scene's raschii wave or None)."""
+    from coupler.analysis import gauge_errors
+
+    rows, wave = None, None
+    if not _current(gfile):
+        return rows, wave
+    with _open(gfile) as ds:
+        scene = _scene_of(ds)
+        wave = _wave_from_scene(scene)
+        if wave is not None and "eta_target" in ds:
+            t = ds["time"].values
+            start, offset = developed_start(scene, wave, sph_gauges=gfile.name == "sph_gauges.nc")
+            rows = []
+            for g in range(ds.sizes["gauge"]):
+                x = float(ds["x"].values[g])
+                t_arr = start + (x + offset) / group_velocity(wave)
+                da, dphi = gauge_errors(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
+                                        wave.omega, wave.period, t_start=t_arr)
+                row = {"x": x, "amplitude_error": da, "phase_error_deg": dphi}
+                if not np.isfinite(da) and t.size:   # say why the table shows '-'
+                    row["note"] = (f"no whole period of the developed wave at x = {x:.4g} m: it arrives at "
+                                   f"t = {t_arr:.3g} s and the record ends at {t[-1]:.3g} s"
+                                   if t_arr + wave.period > t[-1] + 1e-9 else
+                                   f"x = {x:.4g} m: fewer than 8 finite samples in its whole periods "
+                                   f"after t = {t_arr:.3g} s")
+                hist = period_history(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
+                                      wave.omega, wave.period, t_arr)
+                if hist["t_mid"].size >= 3:
+                    if keep_history:
+                        row["_history"] = hist
+                    row["periods"] = int(hist["t_mid"].size)
+                    row["trend_per_10_periods"] = hist["trend_per_10_periods"]
+                    row["mean_level_change"] = float(hist["mean_level"][-1] - hist["mean_level"][0])
+                rows.append(row)
+    return rows, wave
+
+
 def run_summary(d: Path, keep_history: bool = False) -> dict:
     """Errors of one run folder against its target (what the table shows). With
     ``keep_history`` each gauge row also holds its per-period history under ``_history``
-    (arrays, for :func:`_plot_history`; left out of summary.json)."""
-    from coupler.analysis import gauge_errors
-
+    (arrays, for :func:`_plot_history`; left out of summary.json). A coupled run's far-field
+    gauges are under ``farfield_gauges``."""
     out = {"run": d.name}
-    wave = None
     info = d / "run_info.json"
     if info.exists():
         out.update(json.loads(info.read_text()))
-    gfile = d / "sph_gauges.nc" if _current(d / "sph_gauges.nc") else d / "gauges.nc"
-    if _current(gfile):
-        with _open(gfile) as ds:
-            scene = _scene_of(ds)
-            wave = _wave_from_scene(scene)
-            if wave is not None and "eta_target" in ds:
-                t = ds["time"].values
-                start, offset = developed_start(scene, wave, sph_gauges=gfile.name == "sph_gauges.nc")
-                rows = []
-                for g in range(ds.sizes["gauge"]):
-                    x = float(ds["x"].values[g])
-                    t_arr = start + (x + offset) / group_velocity(wave)
-                    da, dphi = gauge_errors(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
-                                            wave.omega, wave.period, t_start=t_arr)
-                    row = {"x": x, "amplitude_error": da, "phase_error_deg": dphi}
-                    if not np.isfinite(da) and t.size:   # say why the table shows '-'
-                        row["note"] = (f"no whole period of the developed wave at x = {x:.4g} m: it arrives at "
-                                       f"t = {t_arr:.3g} s and the record ends at {t[-1]:.3g} s"
-                                       if t_arr + wave.period > t[-1] + 1e-9 else
-                                       f"x = {x:.4g} m: fewer than 8 finite samples in its whole periods "
-                                       f"after t = {t_arr:.3g} s")
-                    hist = period_history(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
-                                          wave.omega, wave.period, t_arr)
-                    if hist["t_mid"].size >= 3:
-                        if keep_history:
-                            row["_history"] = hist
-                        row["periods"] = int(hist["t_mid"].size)
-                        row["trend_per_10_periods"] = hist["trend_per_10_periods"]
-                        row["mean_level_change"] = float(hist["mean_level"][-1] - hist["mean_level"][0])
-                    rows.append(row)
-                out["gauges"] = rows
+    sph_file, ff_file = d / "sph_gauges.nc", d / "gauges.nc"
+    gfile = sph_file if _current(sph_file) else ff_file
+    rows, wave = _gauge_rows(gfile, keep_history)
+    if rows is not None:
+        out["gauges"] = rows
+    if gfile is sph_file and _current(ff_file):
+        # a coupled run: the far field's own gauges too, in its frame, against the same target
+        ff_rows, _ = _gauge_rows(ff_file, keep_history=False)
+        if ff_rows:
+            out["farfield_gauges"] = ff_rows
     if _current(d / "drift.nc"):
         with _open(d / "drift.nc") as ds:
             out["drift_error_buffer"] = float(ds.attrs.get("buffer_depth_averaged_error", np.nan))
@@ -427,6 +444,9 @@ def format_table(rows: list[dict]) -> list[str]:
             lines.append(f"{r['run'] if i == 0 else '':<28} {_cell(g['x'], '.2f', 8)} "
                          f"{_cell(g['amplitude_error'], '.3%', 9)} {_cell(g['phase_error_deg'], '.2f', 8)} "
                          + " ".join(extra))
+        for i, g in enumerate(r.get("farfield_gauges") or []):   # x in the far field's frame
+            lines.append(f"{'  its far field' if i == 0 else '':<28} {_cell(g['x'], '.2f', 8)} "
+                         f"{_cell(g['amplitude_error'], '.3%', 9)} {_cell(g['phase_error_deg'], '.2f', 8)}")
     return lines
 
 
@@ -461,6 +481,9 @@ def make_report(dirs: list[Path], out: Path) -> list[str]:
         for g in r.get("gauges", []):
             if "note" in g:
                 lines.append(f"{d}: no gauge error: {g['note']}")
+        for g in r.get("farfield_gauges", []):
+            if "note" in g:
+                lines.append(f"{d}: no far-field gauge error: {g['note']}")
     _plot_gauges(dirs, out, lines)
     _plot_drift(dirs, out, lines)
     for d in dirs:

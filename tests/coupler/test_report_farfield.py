@@ -78,3 +78,26 @@ def test_report_says_why_a_short_run_has_no_gauge_errors(tmp_path, capsys):
     arrival = t0 + (x + off) / group_velocity(wave)   # ramp + half a period, then c_g: after 4 s
     assert f"no gauge error: no whole period of the developed wave at x = {x:.4g} m: it arrives at " \
            f"t = {arrival:.3g} s and the record ends at 4 s" in out
+
+
+def test_report_of_a_coupled_run_adds_the_far_fields_own_gauges(tmp_path, capsys):
+    """A coupled run writes the far field's gauges.nc beside sph_gauges.nc; the table shows
+    both (session 30's README review: only the SPH's were reported). The SPH starts late
+    (coupling.sph_start) so that the run is short; the far-field gauges, in its own frame just
+    past the 2 L generation zone, see the developed wave from about 10.9 s."""
+    run = tmp_path / "cpl"
+    assert main(["run", str(ROOT / "configs" / "coupled_stokes2.toml"), "--out", str(run), "--quiet",
+                 "--set", "sph.dp=0.1", "--set", "sph.buffer_width=0.45", "--set", "coupling.sph_start=13.0",
+                 "--set", "run.duration=13.5", "--set", "gauges.x=[11.0,12.0]",
+                 "--set", "sph.output_interval=0.5"]) == 0
+    capsys.readouterr()
+    assert main(["report", str(run)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    i = next(k for k, ln in enumerate(out) if ln.startswith("  its far field"))
+    rows = [out[i].split()[3:], out[i + 1].split()]
+    assert [float(r[0]) for r in rows] == [11.0, 12.0]
+    for r in rows:   # the far field's first developed periods: within the scene's 1 % / 2 deg
+        assert abs(float(r[1].rstrip("%"))) < 1.0 and abs(float(r[2])) < 2.0, out
+    summary = json.loads((run / "summary.json").read_text())[0]
+    assert [g["x"] for g in summary["farfield_gauges"]] == [11.0, 12.0]
+    assert [g["x"] for g in summary["gauges"]] == [2.615, 5.23, 7.845]     # the SPH's, in the tank's frame
