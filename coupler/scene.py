@@ -605,7 +605,7 @@ def _validate_sph(s: Scene) -> None:
                 raise SceneError("sph.tank_height", sph.tank_height,
                                  f">= water_depth + 1.5 H = {sph.water_depth + 1.5 * crest:.4g} m")
         if s.farfield is not None and s.bathymetry is not None:
-            # the inlet depth is checked against the far-field depth when the model is built
+            # the far-field depth under the inlet: coupler.scene_rules._flat_bed_under_the_inlet
             if sph.inlet == "inout_u_plus":
                 raise SceneError("sph.inlet", sph.inlet,
                                  "'uw' or 'u' with a [bathymetry]: InOut U+'s outlet imposes the analytic "
