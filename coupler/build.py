@@ -155,6 +155,39 @@ def relaxation_zone_advice(scene) -> list[str]:
     return lines
 
 
+#: a bed this far off wave.depth (relative) inside a relaxation zone gets an advice line
+ZONE_BED_TOLERANCE = 0.01
+
+
+def zone_bed_advice(scene) -> list[str]:
+    """The relaxation zones blend toward the target wave of ``wave.depth``: over a bed that
+    differs there, the generation zone imposes a wave the local water cannot carry unchanged.
+    Measured on farfield_stokes2 (session 30, first harmonic over 24-40 s at the three gauges, all
+    over the flat 1 m bed, against the flat flume): a 4 m stretch at 0.7 m inside the generation
+    zone sent the wave 3.5 % low and 33 deg late, at 0.9 m 0.1 % and 9 deg; the absorption zone
+    over 0.7 m raised the wave upstream by 1.1-1.3 % (reflection). One line per zone whose bed
+    departs from wave.depth by more than ZONE_BED_TOLERANCE."""
+    if scene.bathymetry is None:
+        return []
+    lay = scene.farfield_layout()
+    bx, bh = np.asarray(scene.bathymetry.x, float), np.asarray(scene.bathymetry.h, float)
+    d = scene.wave.depth
+    lines = []
+    for key, a, b in (("farfield.generation_zone", 0.0, lay["generation"]),
+                      ("farfield.absorption_zone", lay["length"] - lay["absorption"], lay["length"])):
+        xs = np.concatenate(([a, b], bx[(bx > a) & (bx < b)]))
+        h = np.interp(xs, bx, bh)
+        worst = int(np.argmax(np.abs(h - d)))
+        if abs(h[worst] - d) > ZONE_BED_TOLERANCE * d:
+            lines.append(f"{key}: the bed under the zone ({a:.4g} .. {b:.4g} m) departs from wave.depth = {d:g} m "
+                         f"(bathymetry gives {h[worst]:.3g} m at x = {xs[worst]:.4g} m), but the zone blends toward "
+                         f"the target wave of wave.depth: keep the bed flat there (move the bathymetry's "
+                         f"breakpoints or shorten the zone; measured on farfield_stokes2 with 0.7 m over 4 m of "
+                         f"the generation zone: the wave left it 3.5 % low and 33 deg late, with the absorption "
+                         f"zone over 0.7 m the wave upstream was 1.1-1.3 % high)")
+    return lines
+
+
 def advice(scene, damping_reflection=None) -> list[str]:
     """Measured accuracy warnings for the scene's settings (docs/sph_accuracy.md).
     ``damping_reflection``: the scene's :func:`damping_reflection_of`, if already computed."""
@@ -197,6 +230,7 @@ def advice(scene, damping_reflection=None) -> list[str]:
                          "(farfield.breaking_filter smooths it instead)")
     if ff is not None and ff.boundary == "relaxation" and w is not None:
         lines += relaxation_zone_advice(scene)
+        lines += zone_bed_advice(scene)
     if ff is not None and ff.boundary != "periodic" and ff.nz <= ff.order + 1:
         lines.append(f"farfield.nz = {ff.nz} with farfield.order = {ff.order}: every sigma stencil spans the "
                      "whole column, and with walls or relaxation zones the nonlinear wave degrades (measured on "

@@ -166,3 +166,18 @@ def test_a_scene_saved_with_a_byte_order_mark_loads(tmp_path):
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
     assert load_scene(path).to_dict() == load_scene(CONFIGS / "farfield_stokes2.toml").to_dict()
+
+
+def test_a_bed_that_changes_inside_a_relaxation_zone_gets_advice():
+    """The zones blend toward the target wave of wave.depth (coupler.build.zone_bed_advice);
+    the Dingemans bar keeps its zones over flat water and gets none."""
+    from coupler.build import advice
+
+    inside = load_scene(CONFIGS / "farfield_stokes2.toml", ["bathymetry.x=[0.0,2.0,4.0,8.0,10.0,40.0]",
+                                                            "bathymetry.h=[1.0,1.0,0.7,0.7,1.0,1.0]"])
+    lines = [line for line in advice(inside) if "the bed under the zone" in line]
+    assert len(lines) == 1 and lines[0].startswith("farfield.generation_zone") and "0.7 m at x = 4 m" in lines[0]
+    end = load_scene(CONFIGS / "farfield_stokes2.toml", ["bathymetry.x=[0.0,30.0,32.0,40.0]",
+                                                         "bathymetry.h=[1.0,1.0,0.7,0.7]"])
+    assert any(line.startswith("farfield.absorption_zone: the bed") for line in advice(end))
+    assert not any("the bed under the zone" in line for line in advice(load_scene(CONFIGS / "dingemans_bar.toml")))
