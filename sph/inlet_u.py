@@ -32,7 +32,9 @@ InOut U+ adds (Verbrugghe et al. 2019, shallow-water velocity correction):
   extrapolated as a constant); fluid entering the zone becomes buffer, buffer above
   that surface or leaving through the outer end x > x_out + W is removed, rows below
   are refilled; buffer flowing back across x_out becomes fluid; density mirrored
-  across x_out.
+  across x_out. The outlet's remove-and-refill surface is the eta_SPH_out measured in the
+  previous step (``apply`` measures after converting), one step behind; the velocity
+  corrections dU_in and dU_out are the current step's.
 """
 from __future__ import annotations
 
