@@ -170,17 +170,14 @@ def zone_bed_advice(scene) -> list[str]:
     if scene.bathymetry is None:
         return []
     lay = scene.farfield_layout()
-    bx, bh = np.asarray(scene.bathymetry.x, float), np.asarray(scene.bathymetry.h, float)
     d = scene.wave.depth
     lines = []
     for key, a, b in (("farfield.generation_zone", 0.0, lay["generation"]),
                       ("farfield.absorption_zone", lay["length"] - lay["absorption"], lay["length"])):
-        xs = np.concatenate(([a, b], bx[(bx > a) & (bx < b)]))
-        h = np.interp(xs, bx, bh)
-        worst = int(np.argmax(np.abs(h - d)))
-        if abs(h[worst] - d) > ZONE_BED_TOLERANCE * d:
+        x, h = scene.bathymetry.worst_departure(a, b, d)
+        if abs(h - d) > ZONE_BED_TOLERANCE * d:
             lines.append(f"{key}: the bed under the zone ({a:.4g} .. {b:.4g} m) departs from wave.depth = {d:g} m "
-                         f"(bathymetry gives {h[worst]:.3g} m at x = {xs[worst]:.4g} m), but the zone blends toward "
+                         f"(bathymetry gives {h:.3g} m at x = {x:.4g} m), but the zone blends toward "
                          f"the target wave of wave.depth: keep the bed flat there (move the bathymetry's "
                          f"breakpoints or shorten the zone; measured on farfield_stokes2 with 0.7 m over 4 m of "
                          f"the generation zone: the wave left it 3.5 % low and 33 deg late, with the absorption "

@@ -95,6 +95,17 @@ class BathymetrySection(Section):
             if not self.x[i] > self.x[i - 1]:
                 raise SceneError(f"{name}.x[{i}]", self.x[i], f"> bathymetry.x[{i - 1}] = {self.x[i - 1]}")
 
+    def worst_departure(self, x0: float, x1: float, depth: float) -> tuple[float, float]:
+        """(x, h) where the piecewise-linear bed over [x0, x1] departs most from ``depth``: the
+        extremes of a piecewise-linear h lie at the ends or at breakpoints between them."""
+        import numpy as np
+
+        bx, bh = np.asarray(self.x, float), np.asarray(self.h, float)
+        xs = np.concatenate(([x0, x1], bx[(bx > x0) & (bx < x1)]))
+        h = np.interp(xs, bx, bh)
+        worst = int(np.argmax(np.abs(h - depth)))
+        return float(xs[worst]), float(h[worst])
+
 
 @dataclass(frozen=True)
 class RunSection(Section):

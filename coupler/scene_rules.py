@@ -192,23 +192,16 @@ def _flat_bed_under_the_inlet(s) -> None:
     (a 0.6 m deep far field at the inlet fed a 1.0 m deep tank, extrapolated below its bed)."""
     if s.sph is None or s.sph.inlet == "none" or s.farfield is None or s.bathymetry is None:
         return
-    import numpy as np
-
     from coupler.coupled import interface_grid_for
 
     grid = interface_grid_for(s)
     x0, x1 = float(grid.x[0]), float(grid.x[-1])
-    bx, bh = np.asarray(s.bathymetry.x, float), np.asarray(s.bathymetry.h, float)
-    inside = (bx > x0) & (bx < x1)
-    xs = np.concatenate(([x0, x1], bx[inside]))
-    h = np.interp(xs, bx, bh)
-    worst = int(np.argmax(np.abs(h - s.sph.water_depth)))
-    tol = 1e-6 * s.sph.water_depth
-    if abs(h[worst] - s.sph.water_depth) > tol:
+    x, h = s.bathymetry.worst_departure(x0, x1, s.sph.water_depth)
+    if abs(h - s.sph.water_depth) > 1e-6 * s.sph.water_depth:
         raise SceneError("bathymetry.h", list(s.bathymetry.h),
                          f"a depth of sph.water_depth = {s.sph.water_depth:g} m under the SPH inlet's interface "
                          f"columns, x = {x0:.4g} .. {x1:.4g} m (the SPH tank's bed is flat); it is "
-                         f"{h[worst]:.4g} m at x = {xs[worst]:.4g} m")
+                         f"{h:.4g} m at x = {x:.4g} m")
 
 
 def _frames_resolve_the_period(s) -> None:
