@@ -180,8 +180,7 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    # the SPH rank keeps run_info.json (it writes the run's summary there)
-    built: dict = {}
+    built: dict = {}   # each rank's model once built: the time a stop is at
 
     def model_time():
         model = built.get("model")
@@ -192,7 +191,7 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
         return "" if t is None else form.format(t)
 
     def mark(status, reason=None):
-        if role == "sph":
+        if role == "sph":   # the SPH rank keeps run_info.json (it writes the run's summary there)
             run_status.end(out, status, model_time(), reason)
 
     if role == "sph":

@@ -430,6 +430,12 @@ def _cell(value, fmt: str, width: int) -> str:
     return format(value, fmt).rjust(width)
 
 
+def _gauge_cells(g: dict) -> str:
+    """A gauge's x, amplitude error and phase error, as the table's columns hold them."""
+    return (f"{_cell(g['x'], '.2f', 8)} {_cell(g['amplitude_error'], '.3%', 9)} "
+            f"{_cell(g['phase_error_deg'], '.2f', 8)}")
+
+
 def format_table(rows: list[dict]) -> list[str]:
     head = f"{'run':<28} {'gauge x':>8} {'amp err':>9} {'phase':>8} {'drift buf':>10} {'drift fl':>9} " \
            f"{'mass chg':>10} {'excl':>5} {'wall s':>8}"
@@ -441,12 +447,9 @@ def format_table(rows: list[dict]) -> list[str]:
                 _cell(r.get("drift_error_buffer"), ".3f", 10), _cell(r.get("drift_error_fluid"), ".3f", 9),
                 _cell(r.get("mass_change"), ".2e", 10), _cell(r.get("excluded"), "d", 5),
                 _cell(r.get("wall_time_s"), ".1f", 8))
-            lines.append(f"{r['run'] if i == 0 else '':<28} {_cell(g['x'], '.2f', 8)} "
-                         f"{_cell(g['amplitude_error'], '.3%', 9)} {_cell(g['phase_error_deg'], '.2f', 8)} "
-                         + " ".join(extra))
+            lines.append(f"{r['run'] if i == 0 else '':<28} {_gauge_cells(g)} " + " ".join(extra))
         for i, g in enumerate(r.get("farfield_gauges") or []):   # x in the far field's frame
-            lines.append(f"{'  its far field' if i == 0 else '':<28} {_cell(g['x'], '.2f', 8)} "
-                         f"{_cell(g['amplitude_error'], '.3%', 9)} {_cell(g['phase_error_deg'], '.2f', 8)}")
+            lines.append(f"{'  its far field' if i == 0 else '':<28} {_gauge_cells(g)}")
     return lines
 
 
