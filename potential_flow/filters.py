@@ -8,8 +8,15 @@ steps, as OceanWave3D does against saw-tooth instabilities of steep waves
 Breaking: a surface particle breaks when its downward Lagrangian acceleration exceeds
 ``factor * g`` (the kinematic limit, g/2 being the crest acceleration of the limiting
 Stokes wave, Longuet-Higgins 1963). For a surface particle, with W(x, t) = w(x, eta, t)
-and U(x, t) = u(x, eta, t), DW/Dt = W_t + U W_x; W_t is taken as the backward difference
-between two consecutive time steps.
+and U(x, t) = u(x, eta, t), DW/Dt = W_t + U W_x (exact: the kinematic condition
+eta_t + U eta_x = W turns it into w_t + u w_x + w w_z). It is estimated at the middle of a
+step from the states at its two ends: W_t by the centred difference, U W_x as the mean of
+the two ends, both second order in dt. Until session 31 W_t came from the first and the
+last RK4 stage of one step and U W_x from its start; the last stage's state
+y0 + dt k3 is first order, so the estimate grew with the step. On a steady Fenton wave at
+80 % of the highest (kh = 1, 16 ppw; raschii's crest value -0.30 g) it read -0.27 / -0.38 /
+-0.49 / -0.60 g at Courant 0.05 / 1 / 1.33 / 1.6, and stopped that wave as "breaking" at
+its first step at Courant 1.33; the centred form reads -0.27 / -0.26 / -0.29 / -0.32 g.
 """
 from __future__ import annotations
 
@@ -29,9 +36,10 @@ def smooth(f: np.ndarray, window: int, order: int, periodic: bool) -> np.ndarray
     return savgol_filter(f, window, order, axis=0, mode="wrap" if periodic else "interp")
 
 
-def lagrangian_vertical_acceleration(W_new, W_old, U, W_x, dt):
-    """DW/Dt ~ (W_new - W_old) / dt + U W_x at the surface nodes."""
-    return (W_new - W_old) / dt + U * W_x
+def lagrangian_vertical_acceleration(W_new, W_old, UWx_new, UWx_old, dt):
+    """DW/Dt at the middle of a step of ``dt`` at the surface nodes, from W and U W_x at
+    its two ends: (W_new - W_old) / dt + (UWx_new + UWx_old) / 2."""
+    return (W_new - W_old) / dt + 0.5 * (UWx_new + UWx_old)
 
 
 def breaking_nodes(acc: np.ndarray, g: float, factor: float) -> np.ndarray:

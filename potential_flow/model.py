@@ -142,6 +142,10 @@ class PotentialFlowModel:
         self.breaking_events = 0
         self._phi_cache = None         # (iteration, phi) at the current state
         self._stage0 = None
+        # (time, W, U W_x, eta, phi_s) at the start of the last step, for the breaking check
+        # one step later; None where the state since then was not the step's own
+        self._surface_prev = None
+        self.surface_acceleration = None   # DW/Dt at the surface nodes over the last checked step
         self.wall_time_solve = 0.0
         self._stage = None      # RK stage being evaluated (None outside time_step)
         self._gcur = []         # this step's stage solutions (flat)
@@ -230,7 +234,6 @@ class PotentialFlowModel:
         phis_x = self._dx(phi_s)
         if self._stage0 is None:
             self._stage0 = (phi, eta_x, phis_x, w)
-        self._stage_last = w
         return zakharov_rhs(eta_x, phis_x, eta, w, self.g)
 
     def time_step(self, dt: float | None = None) -> None:
@@ -263,19 +266,24 @@ class PotentialFlowModel:
             idx = self.long_wave.index
             q = edge_flux(self.grid, phi0, self.eta, eta_x0, self.solver.h_x, self._lw_dx_rows, self.solver.Dz, idx)
             self.long_wave.record(t0, self.eta[idx], q)
-        # breaking check: W_t from the first and last stage of this step (same step,
-        # so smoothing or relaxation between steps does not enter)
+        # breaking check over the previous step, from its start and this step's start (the
+        # state at t0): both ends of a step the RK4 update made, second order in dt
         U, W = surface_velocity(eta_x0, phis_x0, w0)
-        acc = lagrangian_vertical_acceleration(self._stage_last, W, U, self._dx(W), dt)
-        idx = breaking_nodes(acc, self.g, self.breaking_acceleration)
-        if self.zones is not None and len(idx):  # relaxed nodes are not free
-            free = ~(self.zones.gen_mask | self.zones.abs_mask)
-            idx = idx[free[idx]]
-        if len(idx):
-            win, ordr, _ = self.smoothing
-            self.breaking_events += 1
-            handle_breaking(idx, self.x, t0, eta, phi_s, self.breaking_filter, win, ordr,
-                            self.grid.periodic)
+        now = (t0, W, U * self._dx(W), self.eta, self.phi_s)
+        prev, self._surface_prev = self._surface_prev, now
+        if prev is not None and prev[3] is self.eta and prev[4] is self.phi_s and t0 > prev[0]:
+            acc = lagrangian_vertical_acceleration(W, prev[1], now[2], prev[2], t0 - prev[0])
+            self.surface_acceleration = acc
+            idx = breaking_nodes(acc, self.g, self.breaking_acceleration)
+            if self.zones is not None and len(idx):  # relaxed nodes are not free
+                free = ~(self.zones.gen_mask | self.zones.abs_mask)
+                idx = idx[free[idx]]
+            if len(idx):
+                win, ordr, _ = self.smoothing
+                self.breaking_events += 1
+                if handle_breaking(idx, self.x, 0.5 * (t0 + prev[0]), eta, phi_s, self.breaking_filter,
+                                   win, ordr, self.grid.periodic):
+                    now = None   # the next start is the filter's, not the step's
         t1 = t0 + dt
         if self.zones is not None:
             self.zones.apply(t1, eta, phi_s)
@@ -283,6 +291,7 @@ class PotentialFlowModel:
         if win and (self.iteration + 1) % every == 0:
             eta = smooth(eta, win, ordr, self.grid.periodic)
             phi_s = smooth(phi_s, win, ordr, self.grid.periodic)
+            now = None
         if self._filter is not None:   # against the aliasing instability of the top modes
             sp_ = self.solver.spectral
             eta = sp_.apply_filter(eta, self._filter)
@@ -293,6 +302,9 @@ class PotentialFlowModel:
             i = int(np.argmin(eta + self.h))
             raise InstabilityError("the surface reached the bed", time=t1, x=float(self.x[i]))
         self.eta, self.phi_s = eta, phi_s
+        # the next step's check pairs its start with this one only if the state it starts
+        # from is this step's result (not smoothed, not set from outside)
+        self._surface_prev = None if now is None else now[:3] + (eta, phi_s)
         self.time = t1
         self.iteration += 1
 

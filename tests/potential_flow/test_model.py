@@ -92,3 +92,31 @@ def test_breaking_filter_keeps_running():
     except InstabilityError as exc:  # only a non-finite blow-up may still stop it
         assert "breaking" not in str(exc)
     assert m.breaking_events > 0
+
+
+def _exact_crest_acceleration(wave) -> float:
+    """Dw/Dt at the crest of raschii's steady wave, (u - c) w_x + w w_z at the surface, by
+    central differences of its velocity field (independent of the model)."""
+    x = np.linspace(-0.05, 0.05, 101)
+    z = wave.eta(x, 0.0) - 1e-7
+    d = 1e-5
+    u, w = (np.asarray(a) for a in wave.velocity(x, z, 0.0))
+    w_x = (np.asarray(wave.velocity(x + d, z, 0.0)[1]) - np.asarray(wave.velocity(x - d, z, 0.0)[1])) / (2 * d)
+    w_z = (w - np.asarray(wave.velocity(x, z - 2 * d, 0.0)[1])) / (2 * d)
+    return float(((u - wave.c) * w_x + w * w_z).min())
+
+
+@pytest.mark.parametrize("courant", [0.5, 1.0, 1.33])
+def test_breaking_guard_reads_the_crest_acceleration_at_any_step(courant):
+    """The guard's DW/Dt on a steady Fenton wave at 80 % of the highest (32 ppw) is the
+    wave's own crest acceleration (raschii: -0.299 g) at any step RK4 takes. Measured
+    -0.290 / -0.291 / -0.304 g at Courant 0.5 / 1 / 1.33; the former estimate (first and
+    last RK4 stage of one step) read -0.301 / -0.341 / -0.375 g, 14 % and 25 % high at the
+    longer steps, and at 16 ppw stopped this wave as breaking at Courant 1.33."""
+    m = periodic_stream_model(0.8, ppw=32, courant=courant)
+    exact = _exact_crest_acceleration(m.target)
+    m.time_step()
+    assert m.surface_acceleration is None       # one end of a step only
+    m.time_step()
+    est = float(m.surface_acceleration.min())
+    assert abs(est / exact - 1.0) < 0.08, (est / 9.81, exact / 9.81)

@@ -58,7 +58,7 @@ def test_50pct_twenty_periods_fd_16ppw_spec():
                           "smoothing: 32 ppw 47 % by 20 T; 48 ppw, nz 13, Cr 0.25: 24.6 % (SG every 40 "
                           "steps: 9.6 %), the SG filter itself drives the drift; OceanWave3D's SG(13, 10) every "
                           "1 / 5 / 10 / 40 steps: 95 / 95 / 103 / 80 %. Without smoothing the "
-                          "crest steepens until the breaking guard stops the run (16 ppw at 21.7 s, "
+                          "crest steepens until the breaking guard stops the run (16 ppw at 22.3 s, "
                           "48 ppw at 13-15 s even with the guard at 5 g); 64 ppw without smoothing: "
                           "0.32 % H after 2 periods. Harmonics 4-8 of this wave sit at 4-2 ppw on 16 "
                           "ppw: the grid cannot hold it. raschii's reference is itself inexact near "
