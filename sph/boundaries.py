@@ -18,6 +18,15 @@ at g are found with the first-order (Liu & Liu 2006) corrected SPH interpolation
 and extrapolated to the particle: rho_a = rho_g + (r_a - r_g) . grad rho_g. Where the
 matrix is near singular (det < 1e-3) the Shepard value sum V rho W / sum V W is used;
 with no fluid near the ghost rho_a = rho0. Boundary velocity is the wall's (zero).
+
+As with DBC, the wall density is then held at rho0 or above, so a wall never pulls fluid
+towards it. DualSPHysics (JSphCpu_mdbc.cpp) keeps the extrapolated value in its ghost pass
+and applies its rho0 floor only in the integrator, so its predictor interaction can feel
+suction at a wall. Measured against that rule (session 31 review, 1 thread): in a
+sloshing tank (mDBC, coefh 1.5, dp 0.02, 2 periods) 0.24 % of the wet wall evaluations
+fell below rho0, by under 0.1 kg m-3, the period moved by 0.02 % and the amplitude by
+about 0.1 % a period; in a dam break (0.4 m column, dp 0.02, 0.6 s) 5.4 % fell below,
+down to 887 kg m-3, and the gauges moved by 1-4 mm. The wave scenes keep the floor.
 """
 from __future__ import annotations
 

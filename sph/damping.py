@@ -8,6 +8,14 @@ velocity is reduced every step by
 with f(s) = s (linear), s^2 (quadratic) or (1 - cos(pi s)) / 2 (cosine) and k the
 damping rate at the end of the zone (``damping_strength``, 1/s): the reduction is
 continuous in x, zero at the zone's start, and independent of the step size.
+
+Both velocities an integrator carries are damped (Verlet's v^n and v^(n-1)), so the rate
+is k with either integrator, as ``sph.damping_reflection`` assumes. DualSPHysics
+(JDsDamping) damps only the current velocity with v <- v max(0, 1 - k f dt): under
+Verlet each of its two leapfrog chains is damped every other step, an effective rate of
+k / 2 (5.00 1/s for k = 10, measured in the session-31 review). A DualSPHysics Verlet case
+with rate R therefore matches ``damping_strength = R / 2`` here; with the symplectic
+scheme the two agree to O((k dt)^2).
 """
 from __future__ import annotations
 

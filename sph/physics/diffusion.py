@@ -11,7 +11,10 @@
 (r_ab . grad W < 0, so a denser neighbour raises rho_a.) With DBC, as DualSPHysics
 does (JSphCpu InteractionForcesFluid, DDT / DDT2), a particle with any boundary
 neighbour gets no diffusion at all; with mDBC boundary neighbours are left out of
-the sum (DualSPHysics DDT2Full).
+the sum (DualSPHysics DDT2Full). That holds for both forms here: for Molteni-Colagrossi
+with mDBC DualSPHysics instead keeps the boundary neighbours in the sum (it cancels the
+term only with DBC), a departure the session-31 review found; the shipped scenes use
+Fourtakas.
 """
 import numpy as np
 
