@@ -112,8 +112,12 @@ class SigmaGrid:
     def depth_derivatives(self, order: int | None = None):
         """(h_x, h_xx) by the same finite differences as the solver uses.
 
-        For a piecewise-linear bed this smooths the slope breaks over one stencil,
-        which is what OceanWave3D does as well (it differentiates h numerically).
+        For a piecewise-linear bed this smooths the slope breaks over one stencil.
+        OceanWave3D does so only for a bathymetry read from a file
+        (DetermineBottomGradients = 1); its built-in Dingemans bar (submergedbar2D.f90)
+        takes the exact piecewise-constant h_x and h_xx = 0. On the shoaling test
+        (tests/potential_flow/test_shoaling.py, 24 ppw) that gives +0.30 / +0.80 % of K_s
+        on the 1:10 / 1:20 slope against -0.10 / -0.06 % here (session-31 review).
         """
         p = order or self.order
         return self.x_derivative_matrix(p, 1) @ self.h, self.x_derivative_matrix(p, 2) @ self.h

@@ -56,7 +56,7 @@ class FourierDerivative:
     def filter_factors(self, alpha: float, order: int = 36) -> np.ndarray:
         """exp(-alpha (n / n_Nyquist)^order) for the rfft modes n = 0 .. nx/2 (Hou & Li 2007,
         J. Comput. Phys. 226, 379-397: alpha = 36, order 36 keeps the lower 2/3 of the modes to
-        better than 1e-5 and removes the Nyquist mode)."""
+        within 1.65e-5 and removes the Nyquist mode)."""
         n = np.arange(self.nx // 2 + 1) / (self.nx / 2)
         return np.exp(-alpha * n ** order)
 

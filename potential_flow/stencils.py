@@ -19,6 +19,16 @@ nodes with two zero weights, so the sparse pattern does not change): the eigenva
 then real (growth below 1e-6 /s), at the accuracy of order 6 next to the wall (the common
 remedy for high-order one-sided closures; Carpenter, Gottlieb & Abarbanel 1993,
 J. Comput. Phys. 108, 272-295). tests/potential_flow/test_stencils.py checks both.
+
+The wall itself is closed by these one-sided stencils: its Laplace row becomes
+phi_x + s_x phi_s = 0, and eta_x, eta_xx and phi_s,x at the wall node come from the same
+one-sided stencils. OceanWave3D (BuildLinearSystem.f90, UpdateGhostLayerX) carries a ghost
+column instead and imposes eta_x = phi_s,x = 0 there, a symmetry plane. On a standing
+mode in a tank one wavelength long (ka = 0.03, kh = 1.57, nz 9, Courant 0.5, 5 periods,
+against the same mode on a periodic grid) the one-sided closure is 0.75 / 0.61 / 0.62 %
+of the amplitude off at 16 ppw (orders 4 / 6 / 8) and 0.036 / 0.009 / 0.008 % at 32 ppw
+(session-31 review). Only ``farfield.boundary = "walls"`` meets it; in the relaxation
+flumes the walls lie inside the zones.
 """
 from __future__ import annotations
 
