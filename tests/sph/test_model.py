@@ -40,7 +40,8 @@ def test_verlet_kernel_equals_reference(euler, bound_rho):
         np.testing.assert_allclose(a[k], b[k], rtol=1e-12, atol=1e-12)
 
 
-def test_symplectic_kernels_equal_reference():
+@pytest.mark.parametrize("bound_rho", [False, True])   # False: mDBC's walls (density not integrated)
+def test_symplectic_kernels_equal_reference(bound_rho):
     a, b = rand_state(seed=1), rand_state(seed=1)
 
     def forces(pos, vel, rho):
@@ -49,10 +50,10 @@ def test_symplectic_kernels_equal_reference():
     dt = 1e-3
     ace, ar = forces(a["pos"], a["vel"], a["rho"])
     pre = [np.zeros_like(a["pos"]), np.zeros_like(a["vel"]), np.zeros_like(a["rho"])]
-    symplectic_predictor(a["pos"], a["vel"], a["rho"], *pre, ace, ar, a["ptype"], dt, True, 1000.0)
+    symplectic_predictor(a["pos"], a["vel"], a["rho"], *pre, ace, ar, a["ptype"], dt, bound_rho, 1000.0)
     ace, ar = forces(a["pos"], a["vel"], a["rho"])
-    symplectic_corrector(a["pos"], a["vel"], a["rho"], *pre, ace, ar, a["ptype"], dt, True, 1000.0)
-    symplectic_reference(b["pos"], b["vel"], b["rho"], forces, b["ptype"], dt, True, 1000.0)
+    symplectic_corrector(a["pos"], a["vel"], a["rho"], *pre, ace, ar, a["ptype"], dt, bound_rho, 1000.0)
+    symplectic_reference(b["pos"], b["vel"], b["rho"], forces, b["ptype"], dt, bound_rho, 1000.0)
     for k in ("pos", "vel", "rho"):
         np.testing.assert_allclose(a[k], b[k], rtol=1e-12, atol=1e-12)
 
