@@ -271,7 +271,9 @@ class PotentialFlowModel:
         U, W = surface_velocity(eta_x0, phis_x0, w0)
         now = (t0, W, U * self._dx(W), self.eta, self.phi_s)
         prev, self._surface_prev = self._surface_prev, now
-        if prev is not None and prev[3] is self.eta and prev[4] is self.phi_s and t0 > prev[0]:
+        # by value, so that a restart from a checkpoint (which stores copies) checks as the run would
+        if (prev is not None and t0 > prev[0] and np.array_equal(prev[3], self.eta)
+                and np.array_equal(prev[4], self.phi_s)):
             acc = lagrangian_vertical_acceleration(W, prev[1], now[2], prev[2], t0 - prev[0])
             self.surface_acceleration = acc
             idx = breaking_nodes(acc, self.g, self.breaking_acceleration)
@@ -303,7 +305,7 @@ class PotentialFlowModel:
             raise InstabilityError("the surface reached the bed", time=t1, x=float(self.x[i]))
         self.eta, self.phi_s = eta, phi_s
         # the next step's check pairs its start with this one only if the state it starts
-        # from is this step's result (not smoothed, not set from outside)
+        # from is this step's result (not smoothed, not set from outside: compared by value)
         self._surface_prev = None if now is None else now[:3] + (eta, phi_s)
         self.time = t1
         self.iteration += 1

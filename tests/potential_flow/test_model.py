@@ -120,3 +120,29 @@ def test_breaking_guard_reads_the_crest_acceleration_at_any_step(courant):
     m.time_step()
     est = float(m.surface_acceleration.min())
     assert abs(est / exact - 1.0) < 0.08, (est / 9.81, exact / 9.81)
+
+
+def test_breaking_guard_after_a_restart_and_after_an_outside_change(tmp_path):
+    """The guard pairs a step's start with the last one's: a model restored from a checkpoint
+    (which stores copies of the arrays) checks its next step as the uninterrupted run does,
+    and a state set from outside between steps is not paired with the step before it."""
+    import h5py
+
+    from coupler.output.checkpoint import load_state, save_state
+
+    run = periodic_stream_model(0.5)
+    run.time_step()
+    run.time_step()
+    with h5py.File(tmp_path / "ck.h5", "w") as f:
+        save_state(run, f.create_group("m"))
+    restored = periodic_stream_model(0.5)
+    with h5py.File(tmp_path / "ck.h5", "r") as f:
+        load_state(restored, f["m"])
+    run.time_step()
+    restored.time_step()
+    assert np.array_equal(run.surface_acceleration, restored.surface_acceleration)
+    moved = periodic_stream_model(0.5)
+    moved.time_step()
+    moved.eta = moved.eta + 0.01 * np.cos(3 * moved.x)
+    moved.time_step()
+    assert moved.surface_acceleration is None
