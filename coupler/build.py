@@ -155,6 +155,60 @@ def relaxation_zone_advice(scene) -> list[str]:
     return lines
 
 
+#: RK4's damping of the target wave over the distance it travels above this gets an advice line
+TIME_STEP_LOSS_ADVICE = 0.005
+
+
+def rk4_wave_factor(omega_dt: float) -> complex:
+    """RK4's amplification factor on a wave e^(-i omega t) over one step: the truncated
+    exponential R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 at z = -i omega dt (the linearised
+    free-surface equations are a set of such oscillators). |R| < 1 damps the wave, and
+    arg R against -omega dt delays it; the two errors grow as (omega dt)^6 and (omega dt)^4."""
+    z = -1j * omega_dt
+    return 1 + z + z * z / 2 + z ** 3 / 6 + z ** 4 / 24
+
+
+def time_step_advice(scene) -> list[str]:
+    """The far field's time-stepping error on the target wave: RK4's amplification factor
+    per step, over the wavelengths the wave travels between the zones (relaxation) or in the
+    run (periodic, walls). On a periodic linear wave at 8 steps a period (Courant 2, 16 ppw,
+    kh = 1.2) the model kept 0.88605 of its amplitude over 10 periods where the factor gives
+    0.88646, and was 8.91 deg off in phase against 9.01 (session 31,
+    tests/potential_flow/test_rk4_limit.py). A relaxation flume measured more: farfield_stokes2
+    at dt 0.25 s was 2.1 / 3.2 / 4.0 % low at 0.5 / 1.0 / 1.5 L, where the factor gives 0.6 /
+    1.2 / 1.8 %."""
+    ff, w = scene.farfield, scene.wave
+    if ff is None or w is None or ff.boundary == "walls":   # a walled tank starts and stays at rest
+        return []
+    from coupler.cost import farfield_cost
+
+    grid = farfield_cost(scene)
+    dt, c, dx = grid["dt"], grid["c"], grid["dx"]
+    L = scene.farfield_layout()["wavelength"]
+    omega = 2 * math.pi * c / L
+    R = rk4_wave_factor(omega * dt)
+    steps_per_period = 2 * math.pi / (omega * dt)
+    loss_per_L = 1 - abs(R) ** steps_per_period
+    lag_per_L = math.degrees((np.angle(R) + omega * dt) * steps_per_period)   # arg R > -omega dt: late
+    if ff.boundary == "relaxation":
+        lay = scene.farfield_layout()
+        travel = max(lay["length"] - lay["generation"] - lay["absorption"], 0.0) / L
+        where = "between the zones"
+    else:   # periodic
+        travel = c * scene.run.duration / L
+        where = "in the run"
+    loss = 1 - (1 - loss_per_L) ** travel
+    if loss <= TIME_STEP_LOSS_ADVICE:
+        return []
+    key, value = ("farfield.dt", ff.dt) if ff.dt is not None else ("farfield.courant", ff.courant)
+    return [f"{key} = {value:g} (dt = {dt:.4g} s, omega dt = {omega * dt:.3g}, Courant {c * dt / dx:.3g}): RK4 "
+            f"damps the wave by {100 * loss_per_L:.2g} % and delays it by {lag_per_L:.2g} deg per wavelength it "
+            f"travels (its amplification factor per step), {100 * loss:.2g} % and {lag_per_L * travel:.2g} deg over "
+            f"the {travel:.3g} wavelengths {where}; a relaxation flume loses more (farfield_stokes2 at dt 0.25 s: "
+            "2.1-4.0 % low at its gauges, 0.6-1.8 % from this factor). The errors fall as (omega dt)^6 and "
+            "(omega dt)^4: a smaller farfield.courant buys them back"]
+
+
 #: a bed this far off wave.depth (relative) inside a relaxation zone gets an advice line
 ZONE_BED_TOLERANCE = 0.01
 
@@ -228,6 +282,7 @@ def advice(scene, damping_reflection=None) -> list[str]:
     if ff is not None and ff.boundary == "relaxation" and w is not None:
         lines += relaxation_zone_advice(scene)
         lines += zone_bed_advice(scene)
+    lines += time_step_advice(scene)
     if ff is not None and ff.boundary != "periodic" and ff.nz <= ff.order + 1:
         lines.append(f"farfield.nz = {ff.nz} with farfield.order = {ff.order}: every sigma stencil spans the "
                      "whole column, and with walls or relaxation zones the nonlinear wave degrades (measured on "
