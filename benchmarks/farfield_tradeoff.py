@@ -12,6 +12,9 @@
 
 Prints a table and writes benchmarks/results/farfield_tradeoff.json.
 Usage: python benchmarks/farfield_tradeoff.py [--periods 20] [--quick]
+       python benchmarks/farfield_tradeoff.py --flume-only [--repeat 7]
+(the flume alone, the scene's start, ``--repeat`` runs, their median; writes
+benchmarks/results/farfield_flume.json unless ``--out`` says otherwise)
 Timings: wall clock and process CPU time (they differ on a shared, loaded machine).
 """
 from __future__ import annotations
@@ -93,12 +96,41 @@ def oceanwave3d_case(overrides=()) -> dict:
                 mean_gmres_iterations=m.diagnostics()["mean_iterations"])
 
 
+def flume_only(repeat: int, out: Path) -> None:
+    """The shipped flume ``repeat`` times in one process: wall and CPU time of its time
+    stepping (setup and numba compilation excluded), their medians, and its error."""
+    runs = []
+    print(f"{'run':>3} {'wall [s]':>9} {'cpu [s]':>8} {'err/H (2-6 m)':>14} {'GMRES it':>8}")
+    for i in range(repeat):
+        r = oceanwave3d_case()
+        runs.append(r)
+        print(f"{i:3d} {r['wall_s']:9.3f} {r['cpu_s']:8.3f} {r['err_over_H_2to6m']:14.4f} "
+              f"{r['mean_gmres_iterations']:8.2f}", flush=True)
+    wall = [r["wall_s"] for r in runs]
+    cpu = [r["cpu_s"] for r in runs]
+    print(f"median: {np.median(wall):.3f} s wall ({min(wall):.3f}-{max(wall):.3f}), "
+          f"{np.median(cpu):.3f} s CPU, for {runs[0]['steps']} RK4 steps; target 1.3 s")
+    write_json(out, dict(repeat=repeat, median_wall_s=float(np.median(wall)),
+                         median_cpu_s=float(np.median(cpu)), runs=runs))
+    print(f"wrote {out}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periods", type=int, default=20)
     ap.add_argument("--quick", action="store_true", help="orders {2, 6}, ppw {8, 16} only")
-    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "farfield_tradeoff.json"))
+    ap.add_argument("--flume-only", action="store_true",
+                    help="only the OceanWave3D-like flume (the scene as shipped), --repeat times")
+    ap.add_argument("--repeat", type=int, default=7, help="runs of the flume with --flume-only")
+    ap.add_argument("--out", default=None, help="JSON path (default benchmarks/results/"
+                    "farfield_tradeoff.json, or farfield_flume.json with --flume-only)")
     a = ap.parse_args(argv)
+    if a.repeat < 1:
+        ap.error(f"--repeat must be at least 1, not {a.repeat}")
+    results = ROOT / "benchmarks" / "results"
+    if a.flume_only:
+        return flume_only(a.repeat, Path(a.out) if a.out else results / "farfield_flume.json")
+    a.out = a.out or str(results / "farfield_tradeoff.json")
     orders = (2, 6) if a.quick else (2, 4, 6, 8)
     ppws = (8, 16) if a.quick else (8, 12, 16, 24, 32)
     rows = []

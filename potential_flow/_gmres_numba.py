@@ -242,57 +242,54 @@ def assemble_from_stencils(indptr, ea, eb, nz, wx, wz, selfx, selfz, coef, out):
 # split off and inverted (no branch per stored entry). Same mathematics as the
 # assembled fixed-pattern matrix and ``_lu_solve``; only the rounding order differs.
 
-@njit(cache=True)
+# reductions may be reassociated (summed in vector lanes) and multiply-adds fused: the
+# fast path's sums then round differently from the assembled twin's, to ~1e-16 relative
+_FAST = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=_FAST)
 def apply_operator_mf(coef, phi, ix, wx, iz, wz, nx, nz, ps, out):
     """out = A phi, A the transformed Laplacian given by ``coef`` (6, n) in the order
     (id, xx, x, ss, s, xs): c_id phi + c_xx D_xx phi + c_x D_x phi + c_ss D_ss phi
-    + c_s D_s phi + c_xs D_x D_s phi. ``ps`` is an n-work array (D_s phi)."""
+    + c_s D_s phi + c_xs D_x D_s phi. ``ps`` is an n-work array (D_s phi).
+
+    Two sweeps: the sigma derivatives column by column (with the identity, c_ss and c_s
+    terms), then the x-stencils added stencil point by stencil point, so that the inner
+    loop runs over a column's contiguous sigma nodes (rows whose c_xx, c_x, c_xs are zero
+    add zeros)."""
     sx = ix.shape[1]
     sz = iz.shape[1]
     for i in range(nx):
         base = i * nz
         for j in range(nz):
             a1 = 0.0
+            a2 = 0.0
             for b in range(sz):
-                a1 += wz[1, j, b] * phi[base + iz[j, b]]
-            ps[base + j] = a1
+                p = phi[base + iz[j, b]]
+                a1 += wz[1, j, b] * p
+                a2 += wz[2, j, b] * p
+            r = base + j
+            ps[r] = a1
+            out[r] = coef[0, r] * phi[r] + coef[3, r] * a2 + coef[4, r] * a1
     for i in range(nx):
         base = i * nz
-        for j in range(nz):
-            r = base + j
-            v = coef[0, r] * phi[r]
-            c3 = coef[3, r]
-            if c3 != 0.0:
-                a2 = 0.0
-                for b in range(sz):
-                    a2 += wz[2, j, b] * phi[base + iz[j, b]]
-                v += c3 * a2
-            v += coef[4, r] * ps[r]
-            c1 = coef[1, r]
-            c2 = coef[2, r]
-            c5 = coef[5, r]
-            if c1 != 0.0 or c2 != 0.0 or c5 != 0.0:
-                dxx = 0.0
-                dx = 0.0
-                dxs = 0.0
-                for a in range(sx):
-                    q = ix[i, a] * nz + j
-                    w1 = wx[1, i, a]
-                    dxx += wx[2, i, a] * phi[q]
-                    dx += w1 * phi[q]
-                    dxs += w1 * ps[q]
-                v += c1 * dxx + c2 * dx + c5 * dxs
-            out[r] = v
+        for a in range(sx):
+            q0 = ix[i, a] * nz
+            w1 = wx[1, i, a]
+            w2 = wx[2, i, a]
+            for j in range(nz):
+                r = base + j
+                out[r] += ((coef[1, r] * w2 + coef[2, r] * w1) * phi[q0 + j]
+                           + coef[5, r] * w1 * ps[q0 + j])
 
 
 @njit(cache=True)
-def _lu_solve_split(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, perm_r, perm_c, b, out, y):
-    """M^-1 b with strictly triangular CSR parts and inverted diagonals."""
+def _triangular_sweeps(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, b, y):
+    """y = U^-1 L^-1 b, the factors' strict parts in CSR, their diagonals inverted; y may
+    be b itself."""
     n = b.size
-    for k in range(n):
-        y[perm_r[k]] = b[k]
     for i in range(n):
-        s = y[i]
+        s = b[i]
         for p in range(Lp[i], Lp[i + 1]):
             s -= Ld[p] * y[Li[p]]
         y[i] = s * Linv[i]
@@ -301,11 +298,25 @@ def _lu_solve_split(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, perm_r, perm_c, b, out, 
         for p in range(Up[i], Up[i + 1]):
             s -= Ud[p] * y[Ui[p]]
         y[i] = s * Uinv[i]
+
+
+@njit(cache=True)
+def _lu_solve_split(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, perm_r, perm_c, b, out, y):
+    """M^-1 b with strictly triangular CSR parts and inverted diagonals. Empty
+    ``perm_r`` and ``perm_c`` stand for the identity (the natural-order factorisation):
+    the sweeps then run in ``out`` with no permuted copies (``b`` and ``out`` distinct)."""
+    if perm_r.size == 0:
+        _triangular_sweeps(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, b, out)
+        return
+    n = b.size
+    for k in range(n):
+        y[perm_r[k]] = b[k]
+    _triangular_sweeps(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, y, y)
     for k in range(n):
         out[k] = y[perm_c[k]]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv,
                 perm_r, perm_c, b, x0, rtol, atol, restart, maxiter, V, H, work):
     """:func:`gmres_csr_lu` with the matrix-free operator and the split LU solve; the
@@ -417,8 +428,11 @@ class FusedGMRES:
     def __init__(self, lu, ix, wx, iz, wz, nx, nz, restart=30):
         Ld, Li, Lp, Linv = _split_triangular(lu.L, True)
         Ud, Ui, Up, Uinv = _split_triangular(lu.U, False)
-        self.lu_args = (Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, lu.perm_r.astype(np.int64),
-                        lu.perm_c.astype(np.int64))
+        pr, pc = lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64)
+        ident = np.arange(pr.size)
+        if np.array_equal(pr, ident) and np.array_equal(pc, ident):   # no permuted copies
+            pr = pc = np.zeros(0, np.int64)
+        self.lu_args = (Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, pr, pc)
         self.st = (np.ascontiguousarray(ix, np.int64), np.ascontiguousarray(wx, float),
                    np.ascontiguousarray(iz, np.int64), np.ascontiguousarray(wz, float),
                    int(nx), int(nz))
@@ -459,3 +473,50 @@ def stencil_apply(idx, w, f, out):
             s += w[i, a] * f[idx[i, a]]
         out[i] = s
     return out
+
+
+@njit(cache=True, fastmath=_FAST)
+def fd_stage(eta, phi_s, x0, dx_idx, dx_w, dxx_idx, dxx_w, sigma, h, h_x, h_xx, walls, dz_top,
+             g, coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv,
+             perm_r, perm_c, rtol, atol, restart, maxiter, V, H, work):
+    """One Runge-Kutta stage's right-hand side with finite differences in x, compiled
+    whole (the fast path of ``PotentialFlowModel._rhs``, the same steps in the same
+    order): eta_x and eta_xx by the x-stencils, the transform coefficients into ``coef``,
+    the Laplace solve for phi with phi = phi_s at sigma = 1 (:func:`gmres_mf_lu` from
+    ``x0``), w~ = (D_sigma phi)(sigma = 1) / (h + eta), phi_s_x, and the Zakharov
+    conditions (``free_surface.zakharov_rhs``):
+
+        eta_t = -eta_x phi_s_x + w~ (1 + eta_x^2),
+        phi_s_t = -g eta - phi_s_x^2 / 2 + w~^2 (1 + eta_x^2) / 2.
+
+    Returns (phi flat, iterations, residual, eta_x, eta_xx, phis_x, w, eta_t, phis_t,
+    bad): ``bad`` the first node whose w~ is not finite, or -1."""
+    n = nx * nz
+    eta_x = stencil_apply(dx_idx, dx_w, eta, np.empty(nx))
+    eta_xx = stencil_apply(dxx_idx, dxx_w, eta, np.empty(nx))
+    transform_coefficients_nb(sigma, h, h_x, h_xx, eta, eta_x, eta_xx, walls, coef)
+    b = np.zeros(n)
+    for i in range(nx):
+        b[i * nz + nz - 1] = phi_s[i]
+    phi, it, res = gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up,
+                               Uinv, perm_r, perm_c, b, x0, rtol, atol, restart, maxiter,
+                               V, H, work)
+    w = np.empty(nx)
+    bad = -1
+    for i in range(nx):
+        s = 0.0
+        for j in range(nz):
+            s += phi[i * nz + j] * dz_top[j]
+        w[i] = s / (h[i] + eta[i])
+        if bad < 0 and not np.isfinite(w[i]):
+            bad = i
+    phis_x = stencil_apply(dx_idx, dx_w, phi_s, np.empty(nx))
+    eta_t = np.empty(nx)
+    phis_t = np.empty(nx)
+    for i in range(nx):
+        ex = eta_x[i]
+        px = phis_x[i]
+        s = 1.0 + ex * ex
+        eta_t[i] = -ex * px + w[i] * s
+        phis_t[i] = -g * eta[i] - 0.5 * px * px + 0.5 * w[i] * w[i] * s
+    return phi, it, res, eta_x, eta_xx, phis_x, w, eta_t, phis_t, bad

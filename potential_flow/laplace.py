@@ -31,8 +31,13 @@ matrix (its operation-for-operation twin), and the fast path
 ``_gmres_numba.gmres_mf_lu``: the operator applied matrix-free from the per-node
 coefficients and the stencil tables (so a stage needs no assembly: the CSR values are
 built lazily, only if something asks for ``op.data``), the triangular solves with split,
-inverted diagonals, and caller-owned workspaces. The preconditioner is factorised in the
+inverted diagonals (in place, with no permuted copies, for natural-order factors), and
+caller-owned workspaces. The preconditioner is factorised in the
 natural banded order without pivoting when that is accurate (``factor_preconditioner``).
+With finite differences in x, :meth:`LaplaceSolver.solve_fd_stage` runs a whole
+Runge-Kutta stage (surface derivatives, coefficients, this GMRES, w~ and the Zakharov
+right-hand side) in one compiled call, ``_gmres_numba.fd_stage``; the model's stage done
+one call at a time is its twin.
 """
 from __future__ import annotations
 
@@ -41,6 +46,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import solve_triangular
 
+from .errors import InstabilityError
 from .grid import SigmaGrid
 from .stencils import derivative_matrix, stencil_weights
 
@@ -347,9 +353,19 @@ class LaplaceSolver:
         self.residual = 0.0
         self.total_iterations = 0
         self.solves = 0
-        self.coeffs = None
+        self._coeffs = None
+        self._dz_top = np.ascontiguousarray(self.Dz[-1])
 
     # -- operator ----------------------------------------------------------
+    @property
+    def coeffs(self):
+        """The per-node coefficients (c_id, c_xx, c_x, c_ss, c_s, c_xs), each (nx, nz), of
+        the surface last set (views into the compiled path's buffer)."""
+        if self._coeffs is None and self._cbuf is not None:
+            nx, nz = self.grid.shape
+            return tuple(c.reshape(nx, nz) for c in self._cbuf)
+        return self._coeffs
+
     def set_surface(self, eta, eta_x, eta_xx):
         """Update the operator for the current surface (values only, fixed pattern)."""
         self.eta = np.asarray(eta, float)
@@ -360,9 +376,9 @@ class LaplaceSolver:
             _coeffs_nb(self.grid.sigma, self.grid.h, self.h_x, self.h_xx, self.eta,
                        np.ascontiguousarray(eta_x, float), np.ascontiguousarray(eta_xx, float),
                        self.walls, self._cbuf)
-            self.coeffs = tuple(c.reshape(nx, nz) for c in self._cbuf)
+            self._coeffs = None
         else:
-            self.coeffs = transform_coefficients(self.grid, eta, eta_x, eta_xx, self.h_x,
+            self._coeffs = transform_coefficients(self.grid, eta, eta_x, eta_xx, self.h_x,
                                                  self.h_xx, self.walls)
         if self.spectral is None:
             if self._fused is not None and _coeffs_nb is not None:
@@ -445,6 +461,47 @@ class LaplaceSolver:
         if t is not None:
             self._remember(t, phi)
         return phi.reshape(nx, nz)
+
+    @property
+    def compiled_stage(self) -> bool:
+        """Whether :meth:`solve_fd_stage` (the whole stage compiled) is available: GMRES
+        on the matrix-free fast path, finite differences in x."""
+        return self._fused is not None and _coeffs_nb is not None
+
+    def solve_fd_stage(self, eta, phi_s, t, x0, g, dx_stencil, dxx_stencil):
+        """A Runge-Kutta stage in one compiled call (``_gmres_numba.fd_stage``): the
+        surface derivatives, :meth:`set_surface`, :meth:`solve` and :meth:`surface_w` with
+        the Zakharov right-hand side. ``dx_stencil``, ``dxx_stencil``: (indices, weights)
+        of the model's x-derivatives. Returns (phi (nx, nz), eta_x, phis_x, w, (eta_t,
+        phis_t)); the solver's state (surface, iterations, history) is left as those
+        calls leave it."""
+        from ._gmres_numba import fd_stage
+        nx, nz = self.grid.shape
+        n = nx * nz
+        if self._cbuf is None:
+            self._cbuf = np.zeros((6, n))
+        eta = np.ascontiguousarray(eta, float)
+        phi_s = np.ascontiguousarray(phi_s, float)
+        x0 = self._guess(t, n) if x0 is None else np.ascontiguousarray(x0, float).ravel()
+        F = self._fused
+        if self.restart != F.restart:
+            F._alloc(self.restart)
+        phi, it, res, eta_x, _, phis_x, w, eta_t, phis_t, bad = fd_stage(
+            eta, phi_s, x0, *dx_stencil, *dxx_stencil, self.grid.sigma, self.grid.h, self.h_x,
+            self.h_xx, self.walls, self._dz_top, float(g), self._cbuf, *F.st, *F.lu_args,
+            float(self.rtol), float(self.atol), int(self.restart), int(self.maxiter), F.V, F.H,
+            F.work)
+        self.eta = eta
+        self._coeffs = None
+        self.op.defer(self._cbuf)
+        self.iterations, self.residual = int(it), float(res)
+        self.total_iterations += self.iterations
+        self.solves += 1
+        if t is not None:
+            self._remember(t, phi)
+        if bad >= 0:
+            raise InstabilityError("non-finite w (Laplace solution)", time=t, x=float(self.grid.x[bad]))
+        return phi.reshape(nx, nz), eta_x, phis_x, w, (eta_t, phis_t)
 
     def reset_history(self):
         self._history = []

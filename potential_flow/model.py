@@ -102,6 +102,12 @@ class PotentialFlowModel:
             Dxx = grid.x_derivative_matrix(order, 2)
             self._dx = _StencilDerivative(grid, order, 1, Dx, use_numba)
             self._dxx = _StencilDerivative(grid, order, 2, Dxx, use_numba)
+        #: the x-stencils of a stage compiled whole (``LaplaceSolver.solve_fd_stage``), or
+        #: None: the stage's steps one call each
+        self._compiled_stage = None
+        if (x_derivatives != "spectral" and self.solver.compiled_stage
+                and self._dx._kernel is not None and self._dxx._kernel is not None):
+            self._compiled_stage = ((self._dx._idx, self._dx._w), (self._dxx._idx, self._dxx._w))
         c_lin = linear_phase_speed(self.g, target.k, target.depth)
         self.c_linear = c_lin
         self.dt = float(dt) if dt is not None else courant * self.dx / c_lin
@@ -222,19 +228,25 @@ class PotentialFlowModel:
         eta, phi_s = y
         s = self._stage
         x0 = self._stage_guess(s) if s is not None else None
-        phi, eta_x = self._solve(eta, phi_s, t, x0)
+        fast = self._compiled_stage
+        if fast is not None:   # the same steps as below, in one compiled call
+            phi, eta_x, phis_x, w, rhs = self.solver.solve_fd_stage(eta, phi_s, t, x0, self.g, *fast)
+        else:
+            phi, eta_x = self._solve(eta, phi_s, t, x0)
         if s is not None:
             flat = phi.ravel().copy()
             prev = self._gcur[-1] if self._gcur else self._glast
             self._gcur.append(flat)
             self._ginc.append(None if prev is None else flat - prev)
             self._stage = s + 1
-        w = self.solver.surface_w(phi)
-        check_finite("w (Laplace solution)", w, self.x, t)
-        phis_x = self._dx(phi_s)
+        if fast is None:
+            w = self.solver.surface_w(phi)
+            check_finite("w (Laplace solution)", w, self.x, t)
+            phis_x = self._dx(phi_s)
+            rhs = zakharov_rhs(eta_x, phis_x, eta, w, self.g)
         if self._stage0 is None:
             self._stage0 = (phi, eta_x, phis_x, w)
-        return zakharov_rhs(eta_x, phis_x, eta, w, self.g)
+        return rhs
 
     def time_step(self, dt: float | None = None) -> None:
         """Advance one classical RK4 step of ``dt`` (default ``self.dt``).

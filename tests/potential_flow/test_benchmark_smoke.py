@@ -35,6 +35,22 @@ def test_tradeoff_benchmark_runs(tmp_path):
     assert e[(6, 16)] < e[(2, 16)]
 
 
+def test_tradeoff_benchmark_flume_only(tmp_path):
+    """--flume-only: the shipped OceanWave3D-like flume, its time stepping timed, its error at
+    20 T against the exact stream-function wave below OceanWave3D's 1.6 % of H."""
+    spec = importlib.util.spec_from_file_location("farfield_tradeoff", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "flume.json"
+    mod.main(["--flume-only", "--repeat", "1", "--out", str(out)])
+    data = json.loads(out.read_text())
+    (run,) = data["runs"]
+    assert run["steps"] == 641 and run["wall_s"] > 0 and data["median_wall_s"] == run["wall_s"]
+    assert run["err_over_H_2to6m"] < 0.016
+    with pytest.raises(SystemExit):
+        mod.main(["--flume-only", "--repeat", "0", "--out", str(out)])
+
+
 def test_farfield_delivery_at_the_inlet():
     """benchmarks/tradeoff.py --farfield-delivery: the far field of coupled_stokes2 delivers the
     Stokes-2 target at the SPH inlet (first harmonic within 1 % and 1 deg at order 6, 16 ppw;

@@ -4,7 +4,7 @@ import scipy.sparse.linalg as spla
 import pytest
 
 from potential_flow.grid import SigmaGrid, sigma_nodes
-from potential_flow.laplace import LaplaceSolver, gmres_left
+from potential_flow.laplace import FixedPatternOperator, LaplaceSolver, gmres_left, transform_coefficients
 from potential_flow.stencils import derivative_matrix
 
 
@@ -132,3 +132,25 @@ def test_matrix_free_operator_and_fused_gmres_match_assembled(periodic):
     np.testing.assert_allclose(x, spla.spsolve(A.tocsc(), b), rtol=1e-8, atol=1e-8)
     _, it2, _ = s._numba.solve(s.op.data, b, np.zeros_like(b), 1e-12, 0.0, 30, 300)
     assert abs(it - it2) <= 1
+
+
+@pytest.mark.parametrize("permc", ["NATURAL", "COLAMD"])
+def test_split_lu_solve_with_and_without_permutations(permc):
+    """The fused path's M^-1: the natural-order factors run in place (no permuted copies),
+    others through their row and column permutations; both equal SuperLU's own solve."""
+    g = SigmaGrid.build(3.0, 0.1, 9, "cosine", periodic=False, depth=0.7, order=6)
+    s = LaplaceSolver(g, 6, solver="gmres", use_numba=True)
+    if s._fused is None:
+        pytest.skip("numba not available")
+    from potential_flow._gmres_numba import FusedGMRES
+    pre = FixedPatternOperator(g, 2, 2, True)
+    z = np.zeros(g.nx)
+    hx, hxx = g.depth_derivatives(2)
+    pre.update(transform_coefficients(g, z, z, z, hx, hxx, True))
+    opts = dict(permc_spec="NATURAL", diag_pivot_thresh=0.0) if permc == "NATURAL" else dict(permc_spec="COLAMD")
+    lu = spla.splu(pre.matrix().tocsc(), **opts)
+    op = s.op
+    F = FusedGMRES(lu, op.ix, op.wx, op.iz, op.wz, g.nx, g.nz)
+    assert (F.lu_args[8].size == 0) == (permc == "NATURAL")
+    v = np.random.default_rng(4).standard_normal(op.n)
+    np.testing.assert_allclose(F.precond(v), lu.solve(v), rtol=1e-10, atol=1e-12)

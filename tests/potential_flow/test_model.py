@@ -146,3 +146,51 @@ def test_breaking_guard_after_a_restart_and_after_an_outside_change(tmp_path):
     moved.eta = moved.eta + 0.01 * np.cos(3 * moved.x)
     moved.time_step()
     assert moved.surface_acceleration is None
+
+
+@pytest.mark.parametrize("case", ["periodic", "flume_over_a_slope"])
+def test_compiled_stage_equals_the_stage_step_by_step(case):
+    """The fast path (a Runge-Kutta stage's derivatives, coefficients, GMRES, w~ and Zakharov
+    right-hand side in one compiled call) against the same stage done one call at a time
+    (``_compiled_stage = None``): the same state after 30 steps to rounding, the same
+    GMRES iterations."""
+    if case == "periodic":
+        make = lambda: periodic_stream_model(0.5, ppw=16, order=6)   # noqa: E731
+    else:
+        scene = scene_from_dict({
+            "run": {"duration": 1.0},
+            "wave": {"theory": "stokes2", "height": 0.05, "period": 1.5, "depth": 0.6},
+            "farfield": {"points_per_wavelength": 16, "order": 4, "nz": 7, "boundary": "relaxation",
+                         "length": 12.0, "generation_zone": 3.0, "absorption_zone": 3.0},
+            "bathymetry": {"x": [0.0, 5.0, 8.0, 12.0], "h": [0.6, 0.6, 0.4, 0.4]}})
+        make = lambda: PotentialFlowModel.from_scene(scene)   # noqa: E731
+    fast, slow = make(), make()
+    assert fast._compiled_stage is not None, "the compiled stage is not in use"
+    slow._compiled_stage = None
+    for _ in range(30):
+        fast.time_step()
+        slow.time_step()
+    scale = max(float(np.abs(slow.eta).max()), 1e-3)
+    assert np.abs(fast.eta - slow.eta).max() < 1e-10 * scale
+    np.testing.assert_allclose(fast.phi_s, slow.phi_s, rtol=1e-10, atol=1e-12)
+    assert abs(fast.solver.total_iterations - slow.solver.total_iterations) <= 2
+    assert fast.solver.solves == slow.solver.solves
+    np.testing.assert_allclose(fast.diagnostics()["energy"], slow.diagnostics()["energy"], rtol=1e-10)
+
+
+def test_compiled_stage_names_where_w_is_not_finite():
+    """An infinite surface elevation: the compiled stage stops where and when the stage
+    done one call at a time does (at the second stage, where the first one's NaN arrives)."""
+    errors = []
+    for compiled in (True, False):
+        m = periodic_stream_model(0.3)
+        assert m._compiled_stage is not None
+        if not compiled:
+            m._compiled_stage = None
+        m.eta[7] = np.inf
+        with pytest.raises(InstabilityError, match="non-finite w") as exc:
+            with np.errstate(invalid="ignore"):
+                m.time_step()
+        errors.append(exc.value)
+    assert errors[0].x is not None and errors[0].time is not None
+    assert (errors[0].time, errors[0].x) == (errors[1].time, errors[1].x)
