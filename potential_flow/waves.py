@@ -279,7 +279,8 @@ def make_wave(theory: str, height: float, depth: float, period: float | None = N
     elif theory == "stokes5":
         model = raschii.StokesWave(N=5, **kw)
     else:
-        model = raschii.FentonWave(N=order or 20, **kw)
+        from .wave_cache import fenton_wave   # solved once per machine (on disk)
+        model = fenton_wave(N=order or 20, **kw)
     L = float(model.length)
     T = float(model.period) if period is None else float(period)
     return TargetWave(theory=theory, height=height, depth=depth, period=T, length=L, g=g,
