@@ -8,7 +8,10 @@ triangular sweeps over CSR copies of L and U.
 
 Also compiled here: the per-node transform coefficients (twin of
 ``laplace.transform_coefficients``) and the fixed-pattern value update from the small
-stencil tables (twin of ``FixedPatternOperator.update``'s NumPy path).
+stencil tables (twin of ``FixedPatternOperator.update``'s NumPy path). The fast path
+(``gmres_mf_lu`` and ``fd_stage``, below) is the same algorithm again with the operator
+applied matrix-free and its sums allowed to reassociate: equal to the CSR twin to rounding,
+not operation for operation.
 """
 from __future__ import annotations
 
@@ -256,7 +259,7 @@ def apply_operator_mf(coef, phi, ix, wx, iz, wz, nx, nz, ps, out):
     Two sweeps: the sigma derivatives column by column (with the identity, c_ss and c_s
     terms), then the x-stencils added stencil point by stencil point, so that the inner
     loop runs over a column's contiguous sigma nodes (rows whose c_xx, c_x, c_xs are zero
-    add zeros)."""
+    add zero products: the same value while phi is finite)."""
     sx = ix.shape[1]
     sz = iz.shape[1]
     for i in range(nx):
@@ -446,6 +449,12 @@ class FusedGMRES:
         self.V = np.empty((restart + 1, self.n))
         self.H = np.zeros((restart + 1, restart))
 
+    def ensure_workspace(self, restart):
+        """Size the Krylov workspaces for ``restart`` (by their shape: a checkpoint restores
+        ``restart`` but not the excluded V and H)."""
+        if self.V.shape != (restart + 1, self.n) or self.H.shape != (restart + 1, restart):
+            self._alloc(restart)
+
     def matvec(self, coef, v):
         out = np.empty(self.n)
         apply_operator_mf(coef, np.ascontiguousarray(v, float), *self.st, self.work[1], out)
@@ -457,8 +466,7 @@ class FusedGMRES:
         return out
 
     def solve(self, coef, b, x0, rtol, atol, restart, maxiter):
-        if restart != self.restart:
-            self._alloc(restart)
+        self.ensure_workspace(restart)
         return gmres_mf_lu(coef, *self.st, *self.lu_args, np.ascontiguousarray(b, float),
                            np.ascontiguousarray(x0, float), float(rtol), float(atol),
                            int(restart), int(maxiter), self.V, self.H, self.work)
@@ -480,8 +488,8 @@ def fd_stage(eta, phi_s, x0, dx_idx, dx_w, dxx_idx, dxx_w, sigma, h, h_x, h_xx, 
              g, coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv,
              perm_r, perm_c, rtol, atol, restart, maxiter, V, H, work):
     """One Runge-Kutta stage's right-hand side with finite differences in x, compiled
-    whole (the fast path of ``PotentialFlowModel._rhs``, the same steps in the same
-    order): eta_x and eta_xx by the x-stencils, the transform coefficients into ``coef``,
+    whole (the fast path of ``PotentialFlowModel._rhs``: the same steps, with sums that
+    may round in another order than NumPy's): eta_x and eta_xx by the x-stencils, the transform coefficients into ``coef``,
     the Laplace solve for phi with phi = phi_s at sigma = 1 (:func:`gmres_mf_lu` from
     ``x0``), w~ = (D_sigma phi)(sigma = 1) / (h + eta), phi_s_x, and the Zakharov
     conditions (``free_surface.zakharov_rhs``):

@@ -366,6 +366,10 @@ class LaplaceSolver:
             return tuple(c.reshape(nx, nz) for c in self._cbuf)
         return self._coeffs
 
+    @coeffs.setter
+    def coeffs(self, value):   # a checkpoint written before the property restores through it
+        self._coeffs = value
+
     def set_surface(self, eta, eta_x, eta_xx):
         """Update the operator for the current surface (values only, fixed pattern)."""
         self.eta = np.asarray(eta, float)
@@ -466,7 +470,8 @@ class LaplaceSolver:
     def compiled_stage(self) -> bool:
         """Whether :meth:`solve_fd_stage` (the whole stage compiled) is available: GMRES
         on the matrix-free fast path, finite differences in x."""
-        return self._fused is not None and _coeffs_nb is not None
+        return (self._fused is not None and _coeffs_nb is not None and self.solver == "gmres"
+                and self.spectral is None and self.use_numba)
 
     def solve_fd_stage(self, eta, phi_s, t, x0, g, dx_stencil, dxx_stencil):
         """A Runge-Kutta stage in one compiled call (``_gmres_numba.fd_stage``): the
@@ -484,8 +489,7 @@ class LaplaceSolver:
         phi_s = np.ascontiguousarray(phi_s, float)
         x0 = self._guess(t, n) if x0 is None else np.ascontiguousarray(x0, float).ravel()
         F = self._fused
-        if self.restart != F.restart:
-            F._alloc(self.restart)
+        F.ensure_workspace(self.restart)
         phi, it, res, eta_x, _, phis_x, w, eta_t, phis_t, bad = fd_stage(
             eta, phi_s, x0, *dx_stencil, *dxx_stencil, self.grid.sigma, self.grid.h, self.h_x,
             self.h_xx, self.walls, self._dz_top, float(g), self._cbuf, *F.st, *F.lu_args,

@@ -228,8 +228,8 @@ class PotentialFlowModel:
         eta, phi_s = y
         s = self._stage
         x0 = self._stage_guess(s) if s is not None else None
-        fast = self._compiled_stage
-        if fast is not None:   # the same steps as below, in one compiled call
+        fast = self._compiled_stage if self.solver.compiled_stage else None
+        if fast is not None:   # the steps below in one compiled call (sums may round apart)
             phi, eta_x, phis_x, w, rhs = self.solver.solve_fd_stage(eta, phi_s, t, x0, self.g, *fast)
         else:
             phi, eta_x = self._solve(eta, phi_s, t, x0)

@@ -3,10 +3,29 @@
 The CLI chooses, before numba compiles anything, whether kernels use gather instructions
 (:mod:`coupler.gathers`); the tests run on the build a user's run gets on this machine.
 ``WAVECOUPLE_GATHERS=on`` (or ``off``) pins it.
+
+raschii's Fenton waves, which ``potential_flow.wave_cache`` keeps on disk, go to a folder of
+this test session (removed at its end) unless ``WAVECOUPLE_WAVE_CACHE`` is set: the tests
+neither read a user's cached waves nor leave theirs behind.
 """
+import os
+import shutil
+import tempfile
+
+_wave_cache_dir = None
 
 
 def pytest_configure(config):
+    global _wave_cache_dir
     from coupler.gathers import choose
+    from potential_flow.wave_cache import ENV
 
+    if not os.environ.get(ENV):
+        _wave_cache_dir = tempfile.mkdtemp(prefix="wavecouple-test-waves-")
+        os.environ[ENV] = _wave_cache_dir   # subprocesses (the CLI, mpiexec) inherit it
     choose()
+
+
+def pytest_unconfigure(config):
+    if _wave_cache_dir is not None:
+        shutil.rmtree(_wave_cache_dir, ignore_errors=True)

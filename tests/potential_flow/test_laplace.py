@@ -154,3 +154,14 @@ def test_split_lu_solve_with_and_without_permutations(permc):
     assert (F.lu_args[8].size == 0) == (permc == "NATURAL")
     v = np.random.default_rng(4).standard_normal(op.n)
     np.testing.assert_allclose(F.precond(v), lu.solve(v), rtol=1e-10, atol=1e-12)
+
+
+def test_coefficients_can_be_set_as_an_old_checkpoint_restores_them():
+    """Checkpoints written before ``coeffs`` became a property hold it as an attribute."""
+    g = SigmaGrid.build(3.0, 0.1, 9, "cosine", periodic=True, depth=0.7, order=6)
+    s = LaplaceSolver(g, 6, solver="gmres", use_numba=True)
+    z = np.zeros(g.nx)
+    s.set_surface(z, z, z)
+    old = tuple(np.array(c) for c in s.coeffs)
+    s.coeffs = old
+    assert s.coeffs is old

@@ -176,6 +176,29 @@ def test_compiled_stage_equals_the_stage_step_by_step(case):
     assert abs(fast.solver.total_iterations - slow.solver.total_iterations) <= 2
     assert fast.solver.solves == slow.solver.solves
     np.testing.assert_allclose(fast.diagnostics()["energy"], slow.diagnostics()["energy"], rtol=1e-10)
+    # the solver is left as the one-call-at-a-time stage leaves it
+    np.testing.assert_allclose(fast.solver.op.data, slow.solver.op.data, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fast.solver.eta, slow.solver.eta, rtol=1e-12, atol=1e-14)
+    assert [t for t, _ in fast.solver._history] == [t for t, _ in slow.solver._history]
+    for (_, a), (_, b) in zip(fast.solver._history, slow.solver._history):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+
+
+def test_compiled_stage_follows_the_solver_settings_and_a_restored_workspace():
+    """A solver switched to the direct solve after construction is obeyed (no GMRES
+    iterations); a GMRES restart longer than the workspace a restored checkpoint rebuilt
+    (V and H are not checkpointed) resizes it instead of writing past it."""
+    m = periodic_stream_model(0.3)
+    m.time_step()
+    assert m.solver.iterations > 0
+    m.solver.restart = 45
+    m.solver._fused._alloc(30)     # what a restore leaves: restart restored, V and H the defaults
+    m.solver._fused.restart = 45
+    m.time_step()
+    assert m.solver._fused.V.shape[0] == 46 and m.solver.residual < 1e-5
+    m.solver.solver = "direct"
+    m.time_step()
+    assert m.solver.iterations == 0 and not m.solver.compiled_stage
 
 
 def test_compiled_stage_names_where_w_is_not_finite():
