@@ -287,41 +287,55 @@ def apply_operator_mf(coef, phi, ix, wx, iz, wz, nx, nz, ps, out):
 
 
 @njit(cache=True)
-def _triangular_sweeps(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, b, y):
-    """y = U^-1 L^-1 b, the factors' strict parts in CSR, their diagonals inverted; y may
-    be b itself."""
+def _triangular_sweeps(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, b, y):
+    """y = U^-1 L^-1 b; y may be b itself. Each factor's strict part is stored padded to
+    a fixed width (``LD``, ``LI``: (n, width), ELLPACK) with the few longer rows' excess in
+    CSR (``Lx``, ``Lxi``, ``Lxp``), and its diagonal inverted (``Linv``). A fixed trip count
+    keeps the CPU's branch prediction right from row to row (the CSR rows' varying
+    lengths cost a misprediction a row: 33 -> 25 us a solve on the OceanWave3D-like flume,
+    115 -> 81 us on the Dingemans bar). Padding entries are zeros pointing at the row
+    itself, which is zeroed before its sum and written after it."""
     n = b.size
+    w = LD.shape[1]
     for i in range(n):
         s = b[i]
-        for p in range(Lp[i], Lp[i + 1]):
-            s -= Ld[p] * y[Li[p]]
+        y[i] = 0.0
+        for k in range(w):
+            s -= LD[i, k] * y[LI[i, k]]
+        for p in range(Lxp[i], Lxp[i + 1]):
+            s -= Lx[p] * y[Lxi[p]]
         y[i] = s * Linv[i]
+    w = UD.shape[1]
     for i in range(n - 1, -1, -1):
         s = y[i]
-        for p in range(Up[i], Up[i + 1]):
-            s -= Ud[p] * y[Ui[p]]
+        y[i] = 0.0
+        for k in range(w):
+            s -= UD[i, k] * y[UI[i, k]]
+        for p in range(Uxp[i], Uxp[i + 1]):
+            s -= Ux[p] * y[Uxi[p]]
         y[i] = s * Uinv[i]
 
 
 @njit(cache=True)
-def _lu_solve_split(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, perm_r, perm_c, b, out, y):
-    """M^-1 b with strictly triangular CSR parts and inverted diagonals. Empty
+def _lu_solve_split(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, perm_r, perm_c,
+                    b, out, y):
+    """M^-1 b with the factors' strict parts as in :func:`_triangular_sweeps`. Empty
     ``perm_r`` and ``perm_c`` stand for the identity (the natural-order factorisation):
     the sweeps then run in ``out`` with no permuted copies (``b`` and ``out`` distinct)."""
     if perm_r.size == 0:
-        _triangular_sweeps(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, b, out)
+        _triangular_sweeps(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, b, out)
         return
     n = b.size
     for k in range(n):
         y[perm_r[k]] = b[k]
-    _triangular_sweeps(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, y, y)
+    _triangular_sweeps(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, y, y)
     for k in range(n):
         out[k] = y[perm_c[k]]
 
 
 @njit(cache=True, fastmath=_FAST)
-def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv,
-                perm_r, perm_c, b, x0, rtol, atol, restart, maxiter, V, H, work):
+def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp,
+                Uinv, perm_r, perm_c, b, x0, rtol, atol, restart, maxiter, V, H, work):
     """:func:`gmres_csr_lu` with the matrix-free operator and the split LU solve; the
     Krylov basis V (restart + 1, n), H (restart + 1, restart) and ``work`` (5, n) are
     caller-owned workspaces (no allocation per solve)."""
@@ -335,7 +349,8 @@ def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv
     apply_operator_mf(coef, x, ix, wx, iz, wz, nx, nz, ps, tmp)
     for i in range(n):
         tmp[i] = b[i] - tmp[i]
-    _lu_solve_split(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, perm_r, perm_c, tmp, r, ywork)
+    _lu_solve_split(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, perm_r,
+                    perm_c, tmp, r, ywork)
     beta = np.sqrt(np.dot(r, r))
     tol = rtol * beta + atol
     it = 0
@@ -354,7 +369,8 @@ def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv
         k_used = 0
         for k in range(m):
             apply_operator_mf(coef, V[k], ix, wx, iz, wz, nx, nz, ps, tmp)
-            _lu_solve_split(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, perm_r, perm_c, tmp, w, ywork)
+            _lu_solve_split(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, perm_r,
+                            perm_c, tmp, w, ywork)
             for l in range(k + 1):
                 hlk = 0.0
                 for i in range(n):
@@ -402,14 +418,17 @@ def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv
         apply_operator_mf(coef, x, ix, wx, iz, wz, nx, nz, ps, tmp)
         for i in range(n):
             tmp[i] = b[i] - tmp[i]
-        _lu_solve_split(Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, perm_r, perm_c, tmp, r, ywork)
+        _lu_solve_split(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, perm_r,
+                        perm_c, tmp, r, ywork)
         beta = np.sqrt(np.dot(r, r))
         res = beta
     return x, it, res
 
 
-def _split_triangular(T, lower: bool):
-    """(strict part as CSR data, indices, indptr; inverse diagonal) of a triangular factor."""
+def _split_triangular(T, lower: bool, cover: float = 0.98):
+    """A triangular factor's strict part for :func:`_triangular_sweeps`: (padded data,
+    padded column indices, overflow data, overflow indices, overflow row pointers, inverse
+    diagonal). The padded width is the smallest row length that ``cover`` of the rows fit."""
     T = T.tocsr()
     T.sort_indices()
     diag = T.diagonal()
@@ -417,8 +436,21 @@ def _split_triangular(T, lower: bool):
         raise ValueError("singular triangular factor")
     S = (sp.tril(T, -1) if lower else sp.triu(T, 1)).tocsr()
     S.sort_indices()
-    return (S.data.copy(), S.indices.astype(np.int32), S.indptr.astype(np.int32),
-            1.0 / diag)
+    n = S.shape[0]
+    lengths = np.diff(S.indptr)
+    width = int(np.sort(lengths)[min(n - 1, max(0, int(np.ceil(cover * n)) - 1))]) if n else 0
+    D = np.zeros((n, width))
+    I = np.repeat(np.arange(n, dtype=np.int32)[:, None], width, axis=1)   # padding: the row itself
+    k = np.minimum(lengths, width)
+    row = np.repeat(np.arange(n), lengths)
+    pos = np.arange(S.nnz) - np.repeat(S.indptr[:-1], lengths)            # place in its row
+    inside = pos < width
+    D[row[inside], pos[inside]] = S.data[inside]
+    I[row[inside], pos[inside]] = S.indices[inside]
+    extra = lengths - k
+    xp = np.zeros(n + 1, np.int32)
+    np.cumsum(extra, out=xp[1:])
+    return (D, I, S.data[~inside].copy(), S.indices[~inside].astype(np.int32), xp, 1.0 / diag)
 
 
 class FusedGMRES:
@@ -429,13 +461,13 @@ class FusedGMRES:
     __checkpoint_exclude__ = ("V", "H", "work")
 
     def __init__(self, lu, ix, wx, iz, wz, nx, nz, restart=30):
-        Ld, Li, Lp, Linv = _split_triangular(lu.L, True)
-        Ud, Ui, Up, Uinv = _split_triangular(lu.U, False)
+        lower = _split_triangular(lu.L, True)
+        upper = _split_triangular(lu.U, False)
         pr, pc = lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64)
         ident = np.arange(pr.size)
         if np.array_equal(pr, ident) and np.array_equal(pc, ident):   # no permuted copies
             pr = pc = np.zeros(0, np.int64)
-        self.lu_args = (Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv, pr, pc)
+        self.lu_args = (*lower, *upper, pr, pc)
         self.st = (np.ascontiguousarray(ix, np.int64), np.ascontiguousarray(wx, float),
                    np.ascontiguousarray(iz, np.int64), np.ascontiguousarray(wz, float),
                    int(nx), int(nz))
@@ -485,14 +517,14 @@ def stencil_apply(idx, w, f, out):
 
 @njit(cache=True, fastmath=_FAST)
 def fd_stage(eta, phi_s, x0, dx_idx, dx_w, dxx_idx, dxx_w, sigma, h, h_x, h_xx, walls, dz_top,
-             g, coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up, Uinv,
-             perm_r, perm_c, rtol, atol, restart, maxiter, V, H, work):
+             g, coef, ix, wx, iz, wz, nx, nz, LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp,
+             Uinv, perm_r, perm_c, rtol, atol, restart, maxiter, V, H, work):
     """One Runge-Kutta stage's right-hand side with finite differences in x, compiled
     whole (the fast path of ``PotentialFlowModel._rhs``: the same steps, with sums that
-    may round in another order than NumPy's): eta_x and eta_xx by the x-stencils, the transform coefficients into ``coef``,
-    the Laplace solve for phi with phi = phi_s at sigma = 1 (:func:`gmres_mf_lu` from
-    ``x0``), w~ = (D_sigma phi)(sigma = 1) / (h + eta), phi_s_x, and the Zakharov
-    conditions (``free_surface.zakharov_rhs``):
+    may round in another order than NumPy's): eta_x and eta_xx by the x-stencils, the
+    transform coefficients into ``coef``, the Laplace solve for phi with phi = phi_s at
+    sigma = 1 (:func:`gmres_mf_lu` from ``x0``), w~ = (D_sigma phi)(sigma = 1) / (h + eta),
+    phi_s_x, and the Zakharov conditions (``free_surface.zakharov_rhs``):
 
         eta_t = -eta_x phi_s_x + w~ (1 + eta_x^2),
         phi_s_t = -g eta - phi_s_x^2 / 2 + w~^2 (1 + eta_x^2) / 2.
@@ -506,9 +538,9 @@ def fd_stage(eta, phi_s, x0, dx_idx, dx_w, dxx_idx, dxx_w, sigma, h, h_x, h_xx, 
     b = np.zeros(n)
     for i in range(nx):
         b[i * nz + nz - 1] = phi_s[i]
-    phi, it, res = gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, Ld, Li, Lp, Linv, Ud, Ui, Up,
-                               Uinv, perm_r, perm_c, b, x0, rtol, atol, restart, maxiter,
-                               V, H, work)
+    phi, it, res = gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, LD, LI, Lx, Lxi, Lxp, Linv, UD,
+                               UI, Ux, Uxi, Uxp, Uinv, perm_r, perm_c, b, x0, rtol, atol,
+                               restart, maxiter, V, H, work)
     w = np.empty(nx)
     bad = -1
     for i in range(nx):

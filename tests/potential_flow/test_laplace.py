@@ -151,7 +151,7 @@ def test_split_lu_solve_with_and_without_permutations(permc):
     lu = spla.splu(pre.matrix().tocsc(), **opts)
     op = s.op
     F = FusedGMRES(lu, op.ix, op.wx, op.iz, op.wz, g.nx, g.nz)
-    assert (F.lu_args[8].size == 0) == (permc == "NATURAL")
+    assert (F.lu_args[-2].size == 0) == (permc == "NATURAL")   # perm_r
     v = np.random.default_rng(4).standard_normal(op.n)
     np.testing.assert_allclose(F.precond(v), lu.solve(v), rtol=1e-10, atol=1e-12)
 
@@ -165,3 +165,34 @@ def test_coefficients_can_be_set_as_an_old_checkpoint_restores_them():
     old = tuple(np.array(c) for c in s.coeffs)
     s.coeffs = old
     assert s.coeffs is old
+
+
+@pytest.mark.parametrize("cover", [0.0, 0.5, 0.98, 1.0])
+def test_padded_triangular_sweeps_equal_scipy(cover):
+    """The fused path's triangular factors, padded to a width that ``cover`` of the rows fit
+    with the rest in CSR (all rows overflowing at 0, none at 1), solve as SciPy's
+    triangular solves do, with ``y`` distinct from ``b`` or the same array."""
+    from scipy.sparse.linalg import spsolve_triangular
+    from potential_flow._gmres_numba import _split_triangular, _triangular_sweeps
+    g = SigmaGrid.build(3.0, 0.1, 9, "cosine", periodic=False, depth=0.7, order=6)
+    pre = FixedPatternOperator(g, 2, 2, True)
+    z = np.zeros(g.nx)
+    hx, hxx = g.depth_derivatives(2)
+    pre.update(transform_coefficients(g, z, z, z, hx, hxx, True))
+    lu = spla.splu(pre.matrix().tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0)
+    lower = _split_triangular(lu.L, True, cover)
+    upper = _split_triangular(lu.U, False, cover)
+    lengths = np.diff(lu.L.tocsr().indptr) - 1          # strict part: the diagonal off
+    width = lower[0].shape[1]
+    assert np.mean(lengths <= width) >= cover
+    assert lower[2].size == np.maximum(lengths - width, 0).sum()   # the excess, in CSR
+    if cover == 1.0:
+        assert width == lengths.max() and lower[2].size == 0
+    b = np.random.default_rng(5).standard_normal(pre.n)
+    ref = spsolve_triangular(lu.U.tocsr(), spsolve_triangular(lu.L.tocsr(), b, lower=True), lower=False)
+    y = np.full_like(b, np.nan)            # what the padding reads must not leak in
+    _triangular_sweeps(*lower, *upper, b, y)
+    np.testing.assert_allclose(y, ref, rtol=1e-10, atol=1e-12)
+    same = b.copy()
+    _triangular_sweeps(*lower, *upper, same, same)
+    np.testing.assert_allclose(same, ref, rtol=1e-10, atol=1e-12)
