@@ -53,6 +53,12 @@ import math
 
 import numpy as np
 
+try:
+    from ._relax_numba import relax_absorption, relax_generation
+    _numba_blends = (relax_generation, relax_absorption)
+except ImportError:   # numba missing: the NumPy path
+    _numba_blends = None
+
 
 def gamma_weight(chi: np.ndarray, kind: str = "jacobsen", p: float = 3.5) -> np.ndarray:
     """Weight of the computed solution; chi = 0 at the zone's inner edge, 1 at the boundary.
@@ -106,6 +112,7 @@ class PermanentWaveTable:
         self.C = float(target.bernoulli_constant)
         self.x = np.asarray(x, float)
         self.basis = np.exp(1j * np.outer(self.x, self.n * self.k))
+        self._omega_n = None   # n k c, for the compiled blend (built on first use)
 
     def __call__(self, t: float):
         ph = np.exp(-1j * self.n * self.k * self.c * t)
@@ -195,10 +202,18 @@ class RelaxationZones:
         """The wave-free mean-flow potential U x + p0 - C t of the target."""
         return self._U * np.asarray(x, float) + self._p0 - self._C * t
 
+    #: blend through the compiled kernels of ``_relax_numba`` where they apply (no long-wave
+    #: absorption); False: the NumPy path below, their twin
+    use_numba = True
+
     def apply(self, t: float, eta: np.ndarray, phi_s: np.ndarray, refresh: bool = True) -> None:
         """Blend eta and phi_s in place at time t. ``refresh``: re-estimate the absorption
         zone's return current from this eta (the model does it once per step, not per stage:
         the wave variance there changes over periods, not stages)."""
+        if (self.use_numba and self.long_wave is None and _numba_blends is not None
+                and eta.dtype == np.float64 and phi_s.dtype == np.float64):
+            self._apply_compiled(t, eta, phi_s, refresh)
+            return
         if self._gen is not None and self.target is not None:
             r = ramp(t, self.ramp_time)
             m = self._gen
@@ -233,6 +248,26 @@ class RelaxationZones:
                 _blend(phi_s[m], ga, phi_T + p_l)
             else:
                 _blend(phi_s[m], ga, p_l)
+
+
+    def _apply_compiled(self, t, eta, phi_s, refresh):
+        """:meth:`apply` without long-wave absorption, one compiled call per zone."""
+        relax_generation, relax_absorption = _numba_blends
+        r = ramp(t, self.ramp_time)
+        if self._gen is not None and self.target is not None:
+            tab = self._table
+            if tab._omega_n is None:
+                tab._omega_n = np.ascontiguousarray(tab.n * tab.k * tab.c, float)
+            relax_generation(eta, phi_s, self._gen.start, self._gm, tab.basis, tab.Ehat, tab.Phat,
+                             tab._omega_n, float(t), float(tab.U), float(tab.C), self._xg, r,
+                             self.ramp_current, self._U, self._p0, self._C)
+        if self._abs is not None:
+            if self._variance is not None and refresh:   # the wave left, before it is damped
+                self._variance.update(eta)
+            xa = self._xa if self._variance is None else self._variance.coordinate
+            relax_absorption(eta, phi_s, self._abs.start, self._ga, self.absorb_phi, self._U != 0.0,
+                             np.ascontiguousarray(xa, float), float(t), r, self.ramp_current,
+                             self._U, self._p0, self._C)
 
 
 def _as_slice(mask: np.ndarray) -> slice | None:

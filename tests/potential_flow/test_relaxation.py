@@ -227,3 +227,51 @@ def test_short_absorption_zones_reflect_as_the_advice_says():
         return [line for line in relaxation_zone_advice(scene) if "absorption_zone" in line]
 
     assert advised(1.0) and not advised(2.0)
+
+
+@pytest.mark.parametrize("case", ["zero_mass_flux_ramped", "zero_mass_flux_imposed_uniform",
+                                  "no_current", "no_absorb_phi"])
+def test_compiled_blends_equal_the_numpy_blends(case):
+    """``RelaxationZones.apply`` through ``_relax_numba`` against its NumPy path
+    (``use_numba = False``): the same eta and phi_s, during the ramp and after it, with and
+    without the refresh of the absorption zone's return current, for the frames and options
+    the model uses."""
+    from potential_flow.relaxation import RelaxationZones
+    w = make_wave("stokes2", 0.08, 1.0, period=2.0)
+    target = w if case == "no_current" else w.zero_mass_flux(keep="period")
+    x = np.linspace(0.0, 6 * w.length, 6 * 24 + 1)
+    kw = dict(absorption_current="uniform" if "uniform" in case else "wave",
+              absorb_phi=case != "no_absorb_phi", reference_interval=w.period / 32)
+    zones = [RelaxationZones(x, x[-1], w.length, 1.5 * w.length, target, 2 * w.period, **kw)
+             for _ in range(2)]
+    for z in zones:
+        z.ramp_current = "imposed" not in case
+        z.use_time_step(w.period / 40)
+    zones[1].use_numba = False
+    if case != "no_current":
+        assert zones[0]._U != 0.0
+    rng = np.random.default_rng(7)
+    for t, refresh in ((0.3, False), (1.7, True), (3.9, False), (9.1, True)):
+        eta = 0.04 * rng.standard_normal(x.size)
+        phi = 0.1 * rng.standard_normal(x.size)
+        out = [(eta.copy(), phi.copy()) for _ in zones]
+        for z, (e, p) in zip(zones, out):
+            z.apply(t, e, p, refresh=refresh)
+        assert not np.array_equal(out[0][0], eta)          # it blended
+        np.testing.assert_allclose(out[0][0], out[1][0], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(out[0][1], out[1][1], rtol=1e-12, atol=1e-15)
+        if zones[0]._variance is not None:
+            np.testing.assert_array_equal(zones[0]._variance.coordinate, zones[1]._variance.coordinate)
+
+
+def test_model_with_compiled_blends_equals_numpy_blends():
+    """farfield_stokes2 over 40 steps: the model's state with the compiled blends and with
+    the NumPy ones agree to rounding."""
+    scene = load_scene(SCENE, ["run.duration=2.0"])
+    a, b = PotentialFlowModel.from_scene(scene), PotentialFlowModel.from_scene(scene)
+    b.zones.use_numba = False
+    for _ in range(40):
+        a.time_step()
+        b.time_step()
+    np.testing.assert_allclose(a.eta, b.eta, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(a.phi_s, b.phi_s, rtol=1e-10, atol=1e-13)
