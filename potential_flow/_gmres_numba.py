@@ -293,26 +293,37 @@ def _triangular_sweeps(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, b
     CSR (``Lx``, ``Lxi``, ``Lxp``), and its diagonal inverted (``Linv``). A fixed trip count
     keeps the CPU's branch prediction right from row to row (the CSR rows' varying
     lengths cost a misprediction a row: 33 -> 25 us a solve on the OceanWave3D-like flume,
-    115 -> 81 us on the Dingemans bar). Padding entries are zeros pointing at the row
-    itself, which is zeroed before its sum and written after it."""
+    115 -> 81 us on the Dingemans bar). The entry nearest the diagonal, which needs the
+    row just solved, sits in L's last slot and U's first (:func:`_split_triangular`) and is
+    added after the others, so that a row waits on the one before for a single
+    multiply-add (23.6 against 28.1 us on the flume). Padding entries are zeros pointing at
+    the row itself, which is zeroed before its sum and written after it."""
     n = b.size
     w = LD.shape[1]
     for i in range(n):
-        s = b[i]
+        s = b[i]              # before the row is zeroed: y may be b
         y[i] = 0.0
-        for k in range(w):
-            s -= LD[i, k] * y[LI[i, k]]
+        a = 0.0
+        for k in range(w - 1):
+            a += LD[i, k] * y[LI[i, k]]
         for p in range(Lxp[i], Lxp[i + 1]):
-            s -= Lx[p] * y[Lxi[p]]
+            a += Lx[p] * y[Lxi[p]]
+        s -= a
+        if w > 0:
+            s -= LD[i, w - 1] * y[LI[i, w - 1]]
         y[i] = s * Linv[i]
     w = UD.shape[1]
     for i in range(n - 1, -1, -1):
         s = y[i]
         y[i] = 0.0
-        for k in range(w):
-            s -= UD[i, k] * y[UI[i, k]]
+        a = 0.0
+        for k in range(1, w):
+            a += UD[i, k] * y[UI[i, k]]
         for p in range(Uxp[i], Uxp[i + 1]):
-            s -= Ux[p] * y[Uxi[p]]
+            a += Ux[p] * y[Uxi[p]]
+        s -= a
+        if w > 0:
+            s -= UD[i, 0] * y[UI[i, 0]]
         y[i] = s * Uinv[i]
 
 
@@ -428,7 +439,8 @@ def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, LD, LI, Lx, Lxi, Lxp, Linv, UD, UI
 def _split_triangular(T, lower: bool, cover: float = 0.98):
     """A triangular factor's strict part for :func:`_triangular_sweeps`: (padded data,
     padded column indices, overflow data, overflow indices, overflow row pointers, inverse
-    diagonal). The padded width is the smallest row length that ``cover`` of the rows fit."""
+    diagonal). The padded width is the smallest row length that ``cover`` of the rows fit;
+    the entries farthest from the diagonal overflow (in CSR) where a row is longer."""
     T = T.tocsr()
     T.sort_indices()
     diag = T.diagonal()
@@ -443,10 +455,16 @@ def _split_triangular(T, lower: bool, cover: float = 0.98):
     I = np.repeat(np.arange(n, dtype=np.int32)[:, None], width, axis=1)   # padding: the row itself
     k = np.minimum(lengths, width)
     row = np.repeat(np.arange(n), lengths)
-    pos = np.arange(S.nnz) - np.repeat(S.indptr[:-1], lengths)            # place in its row
-    inside = pos < width
-    D[row[inside], pos[inside]] = S.data[inside]
-    I[row[inside], pos[inside]] = S.indices[inside]
+    # place in its row, counted from the diagonal: 0 is the entry nearest it (the sorted
+    # row's last in L, first in U), which goes to L's last slot and U's first; the others
+    # fill the remaining slots outward and overflow past the width
+    rank = np.arange(S.nnz) - np.repeat(S.indptr[:-1], lengths)
+    if lower:
+        rank = np.repeat(lengths, lengths) - 1 - rank
+    inside = rank < width
+    slot = np.where(rank == 0, width - 1 if lower else 0, rank - 1 if lower else rank)
+    D[row[inside], slot[inside]] = S.data[inside]
+    I[row[inside], slot[inside]] = S.indices[inside]
     extra = lengths - k
     xp = np.zeros(n + 1, np.int32)
     np.cumsum(extra, out=xp[1:])
