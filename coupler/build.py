@@ -184,14 +184,14 @@ def time_step_advice(scene) -> list[str]:
 
     grid = farfield_cost(scene)
     dt, c, dx = grid["dt"], grid["c"], grid["dx"]
-    L = scene.farfield_layout()["wavelength"]
+    lay = scene.farfield_layout()
+    L = lay["wavelength"]
     omega = 2 * math.pi * c / L
     R = rk4_wave_factor(omega * dt)
     steps_per_period = 2 * math.pi / (omega * dt)
     loss_per_L = 1 - abs(R) ** steps_per_period
     lag_per_L = math.degrees((np.angle(R) + omega * dt) * steps_per_period)   # arg R > -omega dt: late
     if ff.boundary == "relaxation":
-        lay = scene.farfield_layout()
         travel = max(lay["length"] - lay["generation"] - lay["absorption"], 0.0) / L
         where = "between the zones"
     else:   # periodic

@@ -547,8 +547,7 @@ def fd_stage(eta, phi_s, x0, dx_idx, dx_w, dxx_idx, dxx_w, sigma, h, h_x, h_xx, 
         eta_t = -eta_x phi_s_x + w~ (1 + eta_x^2),
         phi_s_t = -g eta - phi_s_x^2 / 2 + w~^2 (1 + eta_x^2) / 2.
 
-    Returns (phi flat, iterations, residual, eta_x, eta_xx, phis_x, w, eta_t, phis_t,
-    bad): ``bad`` the first node whose w~ is not finite, or -1."""
+    Returns (phi flat, iterations, residual, eta_x, phis_x, w, eta_t, phis_t, bad): ``bad`` the first node whose w~ is not finite, or -1."""
     n = nx * nz
     eta_x = stencil_apply(dx_idx, dx_w, eta, np.empty(nx))
     eta_xx = stencil_apply(dxx_idx, dxx_w, eta, np.empty(nx))
@@ -577,4 +576,4 @@ def fd_stage(eta, phi_s, x0, dx_idx, dx_w, dxx_idx, dxx_w, sigma, h, h_x, h_xx, 
         s = 1.0 + ex * ex
         eta_t[i] = -ex * px + w[i] * s
         phis_t[i] = -g * eta[i] - 0.5 * px * px + 0.5 * w[i] * w[i] * s
-    return phi, it, res, eta_x, eta_xx, phis_x, w, eta_t, phis_t, bad
+    return phi, it, res, eta_x, phis_x, w, eta_t, phis_t, bad

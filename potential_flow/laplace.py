@@ -460,11 +460,15 @@ class LaplaceSolver:
                 phi, it, res = gmres_left(self.matvec, self.precond, b, x0, self.rtol, self.atol,
                                           self.restart, self.maxiter)
             self.iterations, self.residual = int(it), float(res)
+        self._count(t, phi)
+        return phi.reshape(nx, nz)
+
+    def _count(self, t, phi) -> None:
+        """A solve's bookkeeping (``iterations`` set): the totals and the time history."""
         self.total_iterations += self.iterations
         self.solves += 1
         if t is not None:
             self._remember(t, phi)
-        return phi.reshape(nx, nz)
 
     @property
     def compiled_stage(self) -> bool:
@@ -490,7 +494,7 @@ class LaplaceSolver:
         x0 = self._guess(t, n) if x0 is None else np.ascontiguousarray(x0, float).ravel()
         F = self._fused
         F.ensure_workspace(self.restart)
-        phi, it, res, eta_x, _, phis_x, w, eta_t, phis_t, bad = fd_stage(
+        phi, it, res, eta_x, phis_x, w, eta_t, phis_t, bad = fd_stage(
             eta, phi_s, x0, *dx_stencil, *dxx_stencil, self.grid.sigma, self.grid.h, self.h_x,
             self.h_xx, self.walls, self._dz_top, float(g), self._cbuf, *F.st, *F.lu_args,
             float(self.rtol), float(self.atol), int(self.restart), int(self.maxiter), F.V, F.H,
@@ -499,10 +503,7 @@ class LaplaceSolver:
         self._coeffs = None
         self.op.defer(self._cbuf)
         self.iterations, self.residual = int(it), float(res)
-        self.total_iterations += self.iterations
-        self.solves += 1
-        if t is not None:
-            self._remember(t, phi)
+        self._count(t, phi)
         if bad >= 0:
             raise InstabilityError("non-finite w (Laplace solution)", time=t, x=float(self.grid.x[bad]))
         return phi.reshape(nx, nz), eta_x, phis_x, w, (eta_t, phis_t)

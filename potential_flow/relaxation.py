@@ -112,7 +112,7 @@ class PermanentWaveTable:
         self.C = float(target.bernoulli_constant)
         self.x = np.asarray(x, float)
         self.basis = np.exp(1j * np.outer(self.x, self.n * self.k))
-        self._omega_n = None   # n k c, for the compiled blend (built on first use)
+        self.omega_n = np.asarray(self.n * self.k * self.c, float)   # n k c: the compiled blend's
 
     def __call__(self, t: float):
         ph = np.exp(-1j * self.n * self.k * self.c * t)
@@ -249,17 +249,14 @@ class RelaxationZones:
             else:
                 _blend(phi_s[m], ga, p_l)
 
-
     def _apply_compiled(self, t, eta, phi_s, refresh):
         """:meth:`apply` without long-wave absorption, one compiled call per zone."""
         relax_generation, relax_absorption = _numba_blends
         r = ramp(t, self.ramp_time)
         if self._gen is not None and self.target is not None:
             tab = self._table
-            if tab._omega_n is None:
-                tab._omega_n = np.ascontiguousarray(tab.n * tab.k * tab.c, float)
             relax_generation(eta, phi_s, self._gen.start, self._gm, tab.basis, tab.Ehat, tab.Phat,
-                             tab._omega_n, float(t), float(tab.U), float(tab.C), self._xg, r,
+                             tab.omega_n, float(t), float(tab.U), float(tab.C), self._xg, r,
                              self.ramp_current, self._U, self._p0, self._C)
         if self._abs is not None:
             if self._variance is not None and refresh:   # the wave left, before it is damped
