@@ -487,26 +487,37 @@ class LaplaceSolver:
         from ._gmres_numba import fd_stage
         nx, nz = self.grid.shape
         n = nx * nz
-        if self._cbuf is None:
-            self._cbuf = np.zeros((6, n))
+        args = self.fd_stage_args(g, dx_stencil, dxx_stencil)
         eta = np.ascontiguousarray(eta, float)
         phi_s = np.ascontiguousarray(phi_s, float)
         x0 = self._guess(t, n) if x0 is None else np.ascontiguousarray(x0, float).ravel()
-        F = self._fused
-        F.ensure_workspace(self.restart)
-        phi, it, res, eta_x, phis_x, w, eta_t, phis_t, bad = fd_stage(
-            eta, phi_s, x0, *dx_stencil, *dxx_stencil, self.grid.sigma, self.grid.h, self.h_x,
-            self.h_xx, self.walls, self._dz_top, float(g), self._cbuf, *F.st, *F.lu_args,
-            float(self.rtol), float(self.atol), int(self.restart), int(self.maxiter), F.V, F.H,
-            F.work)
-        self.eta = eta
-        self._coeffs = None
-        self.op.defer(self._cbuf)
-        self.iterations, self.residual = int(it), float(res)
-        self._count(t, phi)
+        phi, it, res, eta_x, phis_x, w, eta_t, phis_t, bad = fd_stage(eta, phi_s, x0, *args)
+        self.record_stage(t, eta, phi, it, res)
         if bad >= 0:
             raise InstabilityError("non-finite w (Laplace solution)", time=t, x=float(self.grid.x[bad]))
         return phi.reshape(nx, nz), eta_x, phis_x, w, (eta_t, phis_t)
+
+    def fd_stage_args(self, g, dx_stencil, dxx_stencil) -> tuple:
+        """``_gmres_numba.fd_stage``'s arguments after its initial guess (workspaces sized
+        for the current ``restart``)."""
+        if self._cbuf is None:
+            self._cbuf = np.zeros((6, self.grid.nx * self.grid.nz))
+        F = self._fused
+        F.ensure_workspace(self.restart)
+        return (*dx_stencil, *dxx_stencil, self.grid.sigma, self.grid.h, self.h_x, self.h_xx,
+                self.walls, self._dz_top, float(g), self._cbuf, *F.st, *F.lu_args,
+                float(self.rtol), float(self.atol), int(self.restart), int(self.maxiter), F.V,
+                F.H, F.work)
+
+    def record_stage(self, t, eta, phi, iterations, residual) -> None:
+        """The solver's state after a compiled stage solved phi (flat) on the surface eta:
+        what :meth:`set_surface` and :meth:`solve` leave (the coefficients are those in
+        the stage buffer, applied to the operator when it is next needed)."""
+        self.eta = eta
+        self._coeffs = None
+        self.op.defer(self._cbuf)
+        self.iterations, self.residual = int(iterations), float(residual)
+        self._count(t, phi)
 
     def reset_history(self):
         self._history = []

@@ -24,10 +24,15 @@ from .grid import SigmaGrid
 from .kinematics import interpolate, node_velocities
 from .laplace import LaplaceSolver
 from .long_wave import LongWaveAbsorber, edge_flux, travel_memory, zone_edges
-from .relaxation import RelaxationZones
+from .relaxation import RelaxationZones, ramp
 from .stencils import lagrange_weights
 from .timestepping import RK4, rk_step
 from .waves import TargetWave, linear_phase_speed, scene_wave  # noqa: F401 (re-export)
+
+try:
+    from ._step_numba import rk4_fd_step as _rk4_fd_step
+except ImportError:   # numba missing: the stage-by-stage path
+    _rk4_fd_step = None
 
 
 class _StencilDerivative:
@@ -248,6 +253,61 @@ class PotentialFlowModel:
             self._stage0 = (phi, eta_x, phis_x, w)
         return rhs
 
+    #: take a step in one compiled call (``_step_numba.rk4_fd_step``) where every stage has
+    #: a compiled form; False: stage by stage (``rk_step`` over :meth:`_rhs`), its twin
+    use_compiled_step = True
+
+    def _compiled_step_args(self):
+        """(relax, generation, absorption, fd_stage arguments) for ``rk4_fd_step``, or
+        None where a step needs the stage-by-stage path (spectral x-derivatives, the
+        NumPy or direct solver, long-wave absorption, numba missing)."""
+        if not (self.use_compiled_step and _rk4_fd_step is not None
+                and self._compiled_stage is not None and self.solver.compiled_stage):
+            return None
+        relax = self.zones is not None and self.relax_stages
+        blends = self.zones.compiled_blend_args() if relax else None
+        if relax and blends is None:
+            return None
+        if blends is None:
+            blends = RelaxationZones.idle_blend_args()
+        return (relax, *blends, self.solver.fd_stage_args(self.g, *self._compiled_stage))
+
+    def _compiled_rk4(self, t0, dt, args):
+        """The RK4 step of :meth:`time_step` in one compiled call: the same stages, stage
+        guesses, blends and solver bookkeeping as ``rk_step`` over :meth:`_rhs`."""
+        relax, gen, absn, stage_args = args
+        sv = self.solver
+        nx, nz = self.grid.shape
+        n = nx * nz
+        x0 = self._stage_guess(0)
+        if x0 is None:
+            x0 = sv._guess(t0, n)
+        recent = self._ghist[-self.GUESS_ORDER:][::-1]
+        if recent:
+            hist = np.array(recent, float)
+            coeff = np.array(self._EXTRAP[len(recent)], float)
+        else:
+            hist, coeff = np.zeros((0, 4, n)), np.zeros(0)
+        ts = [t0 + c * dt for c in RK4.c]
+        ramps = np.array([ramp(t, self.zones.ramp_time) if relax else 1.0 for t in ts])
+        glast = self._glast if self._glast is not None else np.zeros(0)
+        (eta, phi_s, phis, incs, its, res, eta_x0, phis_x0, w0, eta_last, bad_stage,
+         bad_node) = _rk4_fd_step(np.ascontiguousarray(self.eta, float),
+                                  np.ascontiguousarray(self.phi_s, float), float(t0), float(dt),
+                                  ramps, np.ascontiguousarray(x0, float).ravel(),
+                                  np.ascontiguousarray(glast, float), hist, coeff, relax, gen,
+                                  absn, stage_args)
+        done = 4 if bad_stage < 0 else bad_stage + 1
+        for s in range(done):
+            sv.record_stage(ts[s], eta_last, phis[s], its[s], res[s])
+        if bad_stage >= 0:
+            raise InstabilityError("non-finite w (Laplace solution)", time=ts[bad_stage],
+                                   x=float(self.x[bad_node]))
+        self._gcur = list(phis)
+        self._ginc = [incs[0] if self._glast is not None else None, *incs[1:]]
+        self._stage0 = (phis[0].reshape(nx, nz), eta_x0, phis_x0, w0)
+        return eta, phi_s
+
     def time_step(self, dt: float | None = None) -> None:
         """Advance one classical RK4 step of ``dt`` (default ``self.dt``).
 
@@ -263,8 +323,12 @@ class PotentialFlowModel:
             self.zones.use_time_step(dt)
             if self.relax_stages:
                 hook = lambda ts, ys: self.zones.apply(ts, ys[0], ys[1], refresh=False)  # noqa: E731
+        fast = self._compiled_step_args()
         try:
-            eta, phi_s = rk_step(self._rhs, t0, (self.eta, self.phi_s), dt, RK4, stage_hook=hook)
+            if fast is not None:
+                eta, phi_s = self._compiled_rk4(t0, dt, fast)
+            else:
+                eta, phi_s = rk_step(self._rhs, t0, (self.eta, self.phi_s), dt, RK4, stage_hook=hook)
         finally:
             self._stage = None
         if len(self._gcur) == 4:

@@ -249,6 +249,38 @@ class RelaxationZones:
             else:
                 _blend(phi_s[m], ga, p_l)
 
+    @staticmethod
+    def idle_blend_args():
+        """:meth:`compiled_blend_args` for no zones (typed alike, nothing blends)."""
+        e, z = np.zeros(0), np.zeros(0, np.complex128)
+        return ((False, 0, e, np.zeros((0, 0), np.complex128), z, z, e, 0.0, 0.0, e, False,
+                 0.0, 0.0, 0.0),
+                (False, 0, e, False, False, e, False, 0.0, 0.0, 0.0))
+
+    def compiled_blend_args(self):
+        """The zones' blends as ``_step_numba.rk4_fd_step`` takes them, (generation,
+        absorption) tuples led by whether the zone blends, the ramp and time left out (the
+        step's stages supply them); None where :meth:`apply` would not take the compiled
+        path. The absorption zone's return-current coordinate is the one of the last
+        refresh (the stages do not refresh it)."""
+        if not (self.use_numba and self.long_wave is None and _numba_blends is not None):
+            return None
+        if self._gen is not None and self.target is not None:
+            tab = self._table
+            gen = (True, int(self._gen.start), self._gm, tab.basis, tab.Ehat, tab.Phat, tab.omega_n,
+                   float(tab.U), float(tab.C), self._xg, bool(self.ramp_current), self._U,
+                   self._p0, self._C)
+        else:
+            gen = self.idle_blend_args()[0]
+        if self._abs is not None:
+            xa = self._xa if self._variance is None else self._variance.coordinate
+            absn = (True, int(self._abs.start), self._ga, bool(self.absorb_phi), self._U != 0.0,
+                    np.ascontiguousarray(xa, float), bool(self.ramp_current), self._U, self._p0,
+                    self._C)
+        else:
+            absn = self.idle_blend_args()[1]
+        return gen, absn
+
     def _apply_compiled(self, t, eta, phi_s, refresh):
         """:meth:`apply` without long-wave absorption, one compiled call per zone."""
         relax_generation, relax_absorption = _numba_blends

@@ -217,3 +217,83 @@ def test_compiled_stage_names_where_w_is_not_finite():
         errors.append(exc.value)
     assert errors[0].x is not None and errors[0].time is not None
     assert (errors[0].time, errors[0].x) == (errors[1].time, errors[1].x)
+
+
+def _flume_scene(**farfield):
+    ff = {"points_per_wavelength": 16, "order": 6, "nz": 9, "boundary": "relaxation",
+          "length": 12.0, "generation_zone": 3.0, "absorption_zone": 3.0}
+    ff.update(farfield)
+    return scene_from_dict({
+        "run": {"duration": 1.0},
+        "wave": {"theory": "fenton", "height": 0.06, "period": 1.5, "depth": 0.6},
+        "farfield": ff,
+        "bathymetry": {"x": [0.0, 5.0, 8.0, 12.0], "h": [0.6, 0.6, 0.45, 0.45]}})
+
+
+@pytest.mark.parametrize("case", ["periodic", "flume", "flume_imposed_current", "flume_unrelaxed_stages"])
+def test_compiled_step_equals_the_step_stage_by_stage(case):
+    """The whole RK4 step in one compiled call (``_step_numba.rk4_fd_step``) against
+    ``rk_step`` over the compiled stages (``use_compiled_step = False``): the same state,
+    solver history, iterations and stage-1 fields after 40 steps, to rounding (they are
+    meant to be equal bit for bit: the same operations in the same order). The flumes
+    step through the ramp, with the generation and absorption blends at every stage."""
+    if case == "periodic":
+        make = lambda: periodic_stream_model(0.5, ppw=16, order=6)   # noqa: E731
+    elif case == "flume_imposed_current":
+        make = lambda: PotentialFlowModel.from_scene(   # noqa: E731
+            _flume_scene(return_current="imposed", generation_weight="cubic"))
+    else:
+        make = lambda: PotentialFlowModel.from_scene(_flume_scene())   # noqa: E731
+    fast, slow = make(), make()
+    slow.use_compiled_step = False
+    if case == "flume_unrelaxed_stages":
+        fast.relax_stages = slow.relax_stages = False
+    assert fast._compiled_step_args() is not None, "the compiled step is not in use"
+    for _ in range(40):
+        fast.time_step()
+        slow.time_step()
+    scale = float(np.abs(slow.eta).max())
+    assert scale > 1e-3, "the wave has not arrived: the test would compare still water"
+    assert np.abs(fast.eta - slow.eta).max() <= 1e-13 * scale
+    np.testing.assert_allclose(fast.phi_s, slow.phi_s, rtol=1e-13, atol=1e-15)
+    assert fast.solver.total_iterations == slow.solver.total_iterations
+    assert fast.solver.solves == slow.solver.solves
+    assert (fast.solver.iterations, fast.solver.residual) == (slow.solver.iterations, slow.solver.residual)
+    np.testing.assert_array_equal(fast.solver.eta, slow.solver.eta)
+    assert [t for t, _ in fast.solver._history] == [t for t, _ in slow.solver._history]
+    for (_, a), (_, b) in zip(fast.solver._history, slow.solver._history):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+    for a, b in zip(fast._stage0, slow._stage0):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+    assert len(fast._ghist) == len(slow._ghist)
+    np.testing.assert_allclose(np.array(fast._ghist), np.array(slow._ghist), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(fast.surface_acceleration, slow.surface_acceleration, rtol=1e-10, atol=1e-12)
+
+
+def test_compiled_step_is_left_for_options_it_does_not_cover():
+    """Long-wave absorption, the direct solver and spectral x-derivatives step stage by
+    stage (the compiled step would not blend, solve or differentiate as they ask)."""
+    assert PotentialFlowModel.from_scene(_flume_scene())._compiled_step_args() is not None
+    lw = PotentialFlowModel.from_scene(_flume_scene(long_wave_absorption=True))
+    assert lw._compiled_step_args() is None
+    direct = PotentialFlowModel.from_scene(_flume_scene(solver="direct"))
+    assert direct._compiled_step_args() is None
+    assert periodic_stream_model(0.3, x_derivatives="spectral")._compiled_step_args() is None
+
+
+def test_compiled_step_stops_where_the_stages_do():
+    """An infinite surface elevation: the compiled step raises at the stage time and node
+    where the stage-by-stage step does, and leaves the state as it was."""
+    errors = []
+    for compiled in (True, False):
+        m = periodic_stream_model(0.3)
+        m.use_compiled_step = compiled
+        m.eta[7] = np.inf
+        before = m.phi_s.copy()
+        with pytest.raises(InstabilityError, match="non-finite w") as exc:
+            with np.errstate(invalid="ignore"):
+                m.time_step()
+        assert np.array_equal(m.phi_s, before) and m.time == 0.0
+        errors.append(exc.value)
+    assert errors[0].x is not None
+    assert (errors[0].time, errors[0].x) == (errors[1].time, errors[1].x)
