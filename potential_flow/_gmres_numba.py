@@ -12,6 +12,10 @@ stencil tables (twin of ``FixedPatternOperator.update``'s NumPy path). The fast 
 (``gmres_mf_lu`` and ``fd_stage``, below) is the same algorithm again with the operator
 applied matrix-free and its sums allowed to reassociate: equal to the CSR twin to rounding,
 not operation for operation.
+
+Every kernel divides as NumPy does (``error_model="numpy"``: x / 0 is inf or nan, not a
+ZeroDivisionError), so that a surface that reaches the bed ends in the non-finite check
+with its time and place, as on the NumPy path.
 """
 from __future__ import annotations
 
@@ -20,7 +24,7 @@ import scipy.sparse as sp
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _matvec(data, indices, indptr, x, out):
     n = indptr.size - 1
     for i in range(n):
@@ -30,7 +34,7 @@ def _matvec(data, indices, indptr, x, out):
         out[i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu_solve(Ld, Li, Lp, Ud, Ui, Up, perm_r, perm_c, b, out, y):
     n = b.size
     for k in range(n):
@@ -59,7 +63,7 @@ def _lu_solve(Ld, Li, Lp, Ud, Ui, Up, perm_r, perm_c, b, out, y):
         out[k] = y[perm_c[k]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gmres_csr_lu(data, indices, indptr, Ld, Li, Lp, Ud, Ui, Up, perm_r, perm_c,
                  b, x0, rtol, atol, restart, maxiter):
     n = b.size
@@ -172,7 +176,7 @@ class NumbaGMRES:
                             int(restart), int(maxiter))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def transform_coefficients_nb(sigma, h, h_x, h_xx, eta, eta_x, eta_xx, walls, out):
     """Numba twin of ``laplace.transform_coefficients``: out[m, i*nz + j] for
     m = (id, xx, x, ss, s, xs)."""
@@ -205,7 +209,7 @@ def transform_coefficients_nb(sigma, h, h_x, h_xx, eta, eta_x, eta_xx, walls, ou
                 out[5, r] = 2.0 * sx
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def assemble_from_stencils(indptr, ea, eb, nz, wx, wz, selfx, selfz, coef, out):
     """Fixed-pattern values from the small stencil tables (no per-entry weight arrays).
 
@@ -250,7 +254,7 @@ def assemble_from_stencils(indptr, ea, eb, nz, wx, wz, selfx, selfz, coef, out):
 _FAST = {"reassoc", "contract"}
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def apply_operator_mf(coef, phi, ix, wx, iz, wz, nx, nz, ps, out):
     """out = A phi, A the transformed Laplacian given by ``coef`` (6, n) in the order
     (id, xx, x, ss, s, xs): c_id phi + c_xx D_xx phi + c_x D_x phi + c_ss D_ss phi
@@ -286,7 +290,7 @@ def apply_operator_mf(coef, phi, ix, wx, iz, wz, nx, nz, ps, out):
                            + coef[5, r] * w1 * ps[q0 + j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _triangular_sweeps(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, b, y):
     """y = U^-1 L^-1 b; y may be b itself. Each factor's strict part is stored padded to
     a fixed width (``LD``, ``LI``: (n, width), ELLPACK) with the few longer rows' excess in
@@ -327,7 +331,7 @@ def _triangular_sweeps(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, b
         y[i] = s * Uinv[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu_solve_split(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, perm_r, perm_c,
                     b, out, y):
     """M^-1 b with the factors' strict parts as in :func:`_triangular_sweeps`. Empty
@@ -344,7 +348,7 @@ def _lu_solve_split(LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp, Uinv, perm
         out[k] = y[perm_c[k]]
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def gmres_mf_lu(coef, ix, wx, iz, wz, nx, nz, LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp,
                 Uinv, perm_r, perm_c, b, x0, rtol, atol, restart, maxiter, V, H, work):
     """:func:`gmres_csr_lu` with the matrix-free operator and the split LU solve; the
@@ -522,7 +526,7 @@ class FusedGMRES:
                            int(restart), int(maxiter), self.V, self.H, self.work)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stencil_apply(idx, w, f, out):
     """out[i] = sum_a w[i, a] f[idx[i, a]] (a 1D finite-difference derivative)."""
     for i in range(idx.shape[0]):
@@ -533,7 +537,7 @@ def stencil_apply(idx, w, f, out):
     return out
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def fd_stage(eta, phi_s, x0, dx_idx, dx_w, dxx_idx, dxx_w, sigma, h, h_x, h_xx, walls, dz_top,
              g, coef, ix, wx, iz, wz, nx, nz, LD, LI, Lx, Lxi, Lxp, Linv, UD, UI, Ux, Uxi, Uxp,
              Uinv, perm_r, perm_c, rtol, atol, restart, maxiter, V, H, work):

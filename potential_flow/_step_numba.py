@@ -32,7 +32,7 @@ _B = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
 _C = (0.0, 0.5, 0.5, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _relax(eta, phi_s, t, r, gen, absn):
     """The zones' blends at time t with ramp factor r (``RelaxationZones._apply_compiled``
     with ``refresh=False``); ``gen`` and ``absn`` as built by
@@ -45,7 +45,7 @@ def _relax(eta, phi_s, t, r, gen, absn):
                          absn[7], absn[8], absn[9])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_fd_step(eta0, phis0, t0, dt, ramps, x0_first, glast, hist, coeff, relax, gen, absn,
                 stage_args):
     """One RK4 step from (eta0, phis0) at t0.
@@ -109,8 +109,8 @@ def rk4_fd_step(eta0, phis0, t0, dt, ramps, x0_first, glast, hist, coeff, relax,
             incs[s] = phi - phis[s - 1]
         elif glast.size:
             incs[0] = phi - glast
-        if bad >= 0:
-            return eta0, phis0, phis, incs, its, res, ex0, px0, w0, ys_e, s, bad
+        if bad >= 0:   # fresh arrays: returning the inputs would type the result as them (read-only)
+            return eta0.copy(), phis0.copy(), phis, incs, its, res, ex0, px0, w0, ys_e, s, bad
         if s == 0:
             ex0 = eta_x
             px0 = phis_x

@@ -262,7 +262,8 @@ class PotentialFlowModel:
         None where a step needs the stage-by-stage path (spectral x-derivatives, the
         NumPy or direct solver, long-wave absorption, numba missing)."""
         if not (self.use_compiled_step and _rk4_fd_step is not None
-                and self._compiled_stage is not None and self.solver.compiled_stage):
+                and self._compiled_stage is not None and self.solver.compiled_stage
+                and self.eta.dtype == np.float64 and self.phi_s.dtype == np.float64):
             return None
         relax = self.zones is not None and self.relax_stages
         blends = self.zones.compiled_blend_args() if relax else None
@@ -292,8 +293,8 @@ class PotentialFlowModel:
         ramps = np.array([ramp(t, self.zones.ramp_time) if relax else 1.0 for t in ts])
         glast = self._glast if self._glast is not None else np.zeros(0)
         (eta, phi_s, phis, incs, its, res, eta_x0, phis_x0, w0, eta_last, bad_stage,
-         bad_node) = _rk4_fd_step(np.ascontiguousarray(self.eta, float),
-                                  np.ascontiguousarray(self.phi_s, float), float(t0), float(dt),
+         bad_node) = _rk4_fd_step(np.require(self.eta, float, "CW"),
+                                  np.require(self.phi_s, float, "CW"), float(t0), float(dt),
                                   ramps, np.ascontiguousarray(x0, float).ravel(),
                                   np.ascontiguousarray(glast, float), hist, coeff, relax, gen,
                                   absn, stage_args)

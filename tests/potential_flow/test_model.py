@@ -297,3 +297,43 @@ def test_compiled_step_stops_where_the_stages_do():
         errors.append(exc.value)
     assert errors[0].x is not None
     assert (errors[0].time, errors[0].x) == (errors[1].time, errors[1].x)
+
+
+def test_compiled_step_takes_a_read_only_state_and_keeps_float32_on_the_stage_path():
+    """A state array set read-only from outside: both paths step on, to the same result,
+    and the new state is writable (review of the compiled step: the kernel once typed
+    its result as its read-only input). A float32 state is left to the stage path,
+    which keeps it."""
+    fast, slow = PotentialFlowModel.from_scene(_flume_scene()), PotentialFlowModel.from_scene(_flume_scene())
+    slow.use_compiled_step = False
+    for m in (fast, slow):
+        for _ in range(30):
+            m.time_step()
+        m.eta = m.eta.copy()
+        m.eta.flags.writeable = False
+        for _ in range(3):
+            m.time_step()
+        assert m.eta.flags.writeable and m.phi_s.flags.writeable
+    np.testing.assert_allclose(fast.eta, slow.eta, rtol=1e-13, atol=1e-15)
+    m32 = periodic_stream_model(0.3)
+    m32.eta = m32.eta.astype(np.float32)
+    assert m32._compiled_step_args() is None
+
+
+@pytest.mark.parametrize("path", ["compiled step", "compiled stage", "numpy"])
+def test_a_surface_at_the_bed_stops_with_time_and_place_on_every_path(path):
+    """eta = -h at one node (a water depth of zero): every path stops with the
+    non-finite-w InstabilityError at the same time and x (the compiled kernels divide as
+    NumPy does; they raised a bare ZeroDivisionError before)."""
+    m = periodic_stream_model(0.3)
+    if path == "numpy":
+        m = PotentialFlowModel(m.grid, m.target, order=6, boundary="periodic", initial="wave",
+                               use_numba=False)
+    if path == "compiled stage":
+        m.use_compiled_step = False
+    i = m.x.size // 2
+    m.eta[i] = -m.h[i]
+    with pytest.raises(InstabilityError, match="non-finite w") as exc:
+        with np.errstate(all="ignore"):
+            m.time_step()
+    assert exc.value.time == 0.0 and exc.value.x == pytest.approx(m.x[i])
