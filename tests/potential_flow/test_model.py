@@ -230,7 +230,8 @@ def _flume_scene(**farfield):
         "bathymetry": {"x": [0.0, 5.0, 8.0, 12.0], "h": [0.6, 0.6, 0.45, 0.45]}})
 
 
-@pytest.mark.parametrize("case", ["periodic", "flume", "flume_imposed_current", "flume_unrelaxed_stages"])
+@pytest.mark.parametrize("case", ["periodic", "flume", "flume_imposed_current", "flume_unrelaxed_stages",
+                                  "steep_smoothed_changing_dt"])
 def test_compiled_step_equals_the_step_stage_by_stage(case):
     """The whole RK4 step in one compiled call (``_step_numba.rk4_fd_step``) against
     ``rk_step`` over the compiled stages (``use_compiled_step = False``): the same state,
@@ -239,6 +240,9 @@ def test_compiled_step_equals_the_step_stage_by_stage(case):
     step through the ramp, with the generation and absorption blends at every stage."""
     if case == "periodic":
         make = lambda: periodic_stream_model(0.5, ppw=16, order=6)   # noqa: E731
+    elif case == "steep_smoothed_changing_dt":   # smoothing, the breaking filter, dt changed
+        make = lambda: periodic_stream_model(0.9, smoothing_window=7, smoothing_every=3,   # noqa: E731
+                                             breaking_filter=True, breaking_acceleration=0.26)
     elif case == "flume_imposed_current":
         make = lambda: PotentialFlowModel.from_scene(   # noqa: E731
             _flume_scene(return_current="imposed", generation_weight="cubic"))
@@ -249,9 +253,13 @@ def test_compiled_step_equals_the_step_stage_by_stage(case):
     if case == "flume_unrelaxed_stages":
         fast.relax_stages = slow.relax_stages = False
     assert fast._compiled_step_args() is not None, "the compiled step is not in use"
-    for _ in range(40):
-        fast.time_step()
-        slow.time_step()
+    for i in range(40):
+        dt = fast.dt * (0.8 if case == "steep_smoothed_changing_dt" and 10 <= i < 25 else 1.0)
+        fast.time_step(dt)
+        slow.time_step(dt)
+    if case == "steep_smoothed_changing_dt":
+        assert slow.breaking_events > 0, "the breaking filter did not act: the case tests less"
+        assert fast.breaking_events == slow.breaking_events
     scale = float(np.abs(slow.eta).max())
     assert scale > 1e-3, "the wave has not arrived: the test would compare still water"
     assert np.abs(fast.eta - slow.eta).max() <= 1e-13 * scale
