@@ -47,14 +47,16 @@ def _relax(eta, phi_s, t, r, gen, absn):
 
 @njit(cache=True, error_model="numpy")
 def rk4_fd_step(eta0, phis0, t0, dt, ramps, x0_first, glast, hist, coeff, relax, gen, absn,
-                stage_args):
+                stage_args, first):
     """One RK4 step from (eta0, phis0) at t0.
 
     ``ramps[s]``: the zones' ramp factor at stage s's time; ``x0_first``: stage 1's initial
     guess; ``glast``: the previous step's last stage solution (empty if none);
     ``hist`` (k, 4, n): the last k steps' stage increments, newest first, extrapolated
     with the weights ``coeff`` (k); ``relax``: blend the stages 2..4; ``stage_args``:
-    ``fd_stage``'s arguments after its initial guess.
+    ``fd_stage``'s arguments after its initial guess; ``first``: (whether stage 1 was solved
+    ahead, its phi, eta_x, phi_s_x, w~, eta_t, phi_s_t, iterations, residual), used instead
+    of solving it (``PotentialFlowModel._solve_first_stage``).
 
     Returns (eta, phi_s, stage solutions (4, n), their increments (4, n; the first only
     when ``glast`` is given), iterations (4), residuals (4), stage 1's eta_x, phi_s_x and
@@ -101,7 +103,11 @@ def rk4_fd_step(eta0, phis0, t0, dt, ramps, x0_first, glast, hist, coeff, relax,
                     cm = coeff[m]
                     for i in range(n):
                         x0[i] += cm * hist[m, s, i]
-        phi, it, r, eta_x, phis_x, w, eta_t, phis_t, bad = fd_stage(ys_e, ys_p, x0, *stage_args)
+        if s == 0 and first[0]:
+            phi, eta_x, phis_x, w, eta_t, phis_t = first[1:7]
+            it, r, bad = first[7], first[8], -1
+        else:
+            phi, it, r, eta_x, phis_x, w, eta_t, phis_t, bad = fd_stage(ys_e, ys_p, x0, *stage_args)
         phis[s] = phi
         its[s] = it
         res[s] = r

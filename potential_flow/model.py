@@ -152,6 +152,10 @@ class PotentialFlowModel:
         self.breaking_acceleration = breaking_acceleration
         self.breaking_events = 0
         self._phi_cache = None         # (iteration, phi) at the current state
+        # the next step's first stage, solved ahead for an output at the current state
+        # (:meth:`_solve_first_stage`), with what it was solved from
+        self._first_stage = None
+        self._reused = None             # that stage while a step reuses it
         self._stage0 = None
         # (time, W, U W_x, eta, phi_s) at the start of the last step, for the breaking check
         # one step later; None where the state since then was not the step's own
@@ -234,7 +238,12 @@ class PotentialFlowModel:
         s = self._stage
         x0 = self._stage_guess(s) if s is not None else None
         fast = self._compiled_stage if self.solver.compiled_stage else None
-        if fast is not None:   # the steps below in one compiled call (sums may round apart)
+        pre = self._reused if s == 0 else None
+        if pre is not None:    # solved ahead for an output at this state (_solve_first_stage)
+            phi, eta_x, phis_x, w, eta_t, phis_t = pre[:6]
+            phi = phi.reshape(self.grid.shape)
+            rhs = (eta_t, phis_t)
+        elif fast is not None:   # the steps below in one compiled call (sums may round apart)
             phi, eta_x, phis_x, w, rhs = self.solver.solve_fd_stage(eta, phi_s, t, x0, self.g, *fast)
         else:
             phi, eta_x = self._solve(eta, phi_s, t, x0)
@@ -252,6 +261,44 @@ class PotentialFlowModel:
         if self._stage0 is None:
             self._stage0 = (phi, eta_x, phis_x, w)
         return rhs
+
+    def _solver_key(self):
+        sv = self.solver
+        return (sv.solver, sv.rtol, sv.atol, sv.restart, sv.maxiter)
+
+    def _solve_first_stage(self):
+        """phi at the current state, solved as the next step's first stage will solve it (its
+        initial guess, the compiled stage), and kept with that stage's right-hand side, so
+        that the step reuses it instead of solving the same problem again. An output between
+        steps (diagnostics, kinematics, the coupler's frames) then costs no extra Laplace
+        solve, and a run's trajectory and iteration counts do not depend on its outputs."""
+        sv = self.solver
+        x0 = self._stage_guess(0)
+        history = list(sv._history)
+        phi, eta_x, phis_x, w, (eta_t, phis_t) = sv.solve_fd_stage(
+            self.eta, self.phi_s, self.time, x0, self.g, *self._compiled_stage)
+        self._first_stage = ((self.iteration, self.time, self._ghist_dt, bool(self._ghist),
+                              self._solver_key(), self.eta.copy(), self.phi_s.copy(), history),
+                             (phi.ravel(), eta_x, phis_x, w, eta_t, phis_t, sv.iterations, sv.residual))
+        return phi
+
+    def _take_first_stage(self, t0, dt):
+        """The first stage solved ahead (:meth:`_solve_first_stage`) if it is the one this
+        step would solve: the same state (by value), time, solver settings and initial
+        guess (the stage guesses' history is kept when dt is unchanged, or was empty), and
+        the compiled stage still in use; else None. Taken once."""
+        got, self._first_stage = self._first_stage, None
+        if got is None:
+            return None
+        (it, t, gdt, had_hist, key, eta, phi_s, history), stage = got
+        if (self._compiled_stage is None or not self.solver.compiled_stage or it != self.iteration
+                or t != t0 or (had_hist and gdt != dt) or tuple(key) != self._solver_key()
+                or not np.array_equal(eta, self.eta) or not np.array_equal(phi_s, self.phi_s)):
+            # not reused: the solver's guess history as if the solve ahead had not been
+            # made (a first stage without stage guesses starts from that history)
+            self.solver._history = [tuple(h) for h in history]
+            return None
+        return stage
 
     #: take a step in one compiled call (``_step_numba.rk4_fd_step``) where every stage has
     #: a compiled form; False: stage by stage (``rk_step`` over :meth:`_rhs`), its twin
@@ -280,9 +327,16 @@ class PotentialFlowModel:
         sv = self.solver
         nx, nz = self.grid.shape
         n = nx * nz
-        x0 = self._stage_guess(0)
-        if x0 is None:
-            x0 = sv._guess(t0, n)
+        pre = self._reused
+        if pre is None:
+            x0 = self._stage_guess(0)
+            if x0 is None:
+                x0 = sv._guess(t0, n)
+            first = (False, np.zeros(n), np.zeros(nx), np.zeros(nx), np.zeros(nx), np.zeros(nx),
+                     np.zeros(nx), 0, 0.0)
+        else:
+            x0 = pre[0]
+            first = (True, *pre[:6], int(pre[6]), float(pre[7]))
         recent = self._ghist[-self.GUESS_ORDER:][::-1]
         if recent:
             hist = np.array(recent, float)
@@ -297,9 +351,9 @@ class PotentialFlowModel:
                                   np.require(self.phi_s, float, "CW"), float(t0), float(dt),
                                   ramps, np.ascontiguousarray(x0, float).ravel(),
                                   np.ascontiguousarray(glast, float), hist, coeff, relax, gen,
-                                  absn, stage_args)
+                                  absn, stage_args, first)
         done = 4 if bad_stage < 0 else bad_stage + 1
-        for s in range(done):
+        for s in range(0 if pre is None else 1, done):   # a reused first stage is recorded
             sv.record_stage(ts[s], eta_last, phis[s], its[s], res[s])
         if bad_stage >= 0:
             raise InstabilityError("non-finite w (Laplace solution)", time=ts[bad_stage],
@@ -317,6 +371,7 @@ class PotentialFlowModel:
         t0 = self.time
         self._stage0 = None
         hook = None
+        self._reused = self._take_first_stage(t0, dt)
         if self._ghist_dt != dt:   # the extrapolation assumes equal steps
             self._ghist, self._ghist_dt, self._glast = [], dt, None
         self._stage, self._gcur, self._ginc = 0, [], []
@@ -331,7 +386,7 @@ class PotentialFlowModel:
             else:
                 eta, phi_s = rk_step(self._rhs, t0, (self.eta, self.phi_s), dt, RK4, stage_hook=hook)
         finally:
-            self._stage = None
+            self._stage, self._reused = None, None
         if len(self._gcur) == 4:
             if all(d is not None for d in self._ginc):
                 self._ghist = self._ghist[-3:] + [self._ginc]
@@ -399,9 +454,13 @@ class PotentialFlowModel:
     def _current_phi(self):
         if self._phi_cache is not None and self._phi_cache[0] == self.iteration:
             return self._phi_cache[1]
-        # solved at the current time, so the next step's first stage (the same state)
-        # starts from this exact solution and GMRES needs no iteration there
+        if self._compiled_stage is not None and self.solver.compiled_stage:
+            phi = self._solve_first_stage().reshape(self.grid.shape)
+            self._phi_cache = (self.iteration, phi)
+            return phi
+        history = list(self.solver._history)   # an output leaves the guesses as they were
         phi, _ = self._solve(self.eta, self.phi_s, self.time)
+        self.solver._history = history
         self._phi_cache = (self.iteration, phi)
         return phi
 

@@ -175,13 +175,19 @@ def test_compiled_stage_equals_the_stage_step_by_step(case):
     np.testing.assert_allclose(fast.phi_s, slow.phi_s, rtol=1e-10, atol=1e-12)
     assert abs(fast.solver.total_iterations - slow.solver.total_iterations) <= 2
     assert fast.solver.solves == slow.solver.solves
-    np.testing.assert_allclose(fast.diagnostics()["energy"], slow.diagnostics()["energy"], rtol=1e-10)
-    # the solver is left as the one-call-at-a-time stage leaves it
+    # the solver is left as the one-call-at-a-time stage leaves it (compared before the
+    # diagnostics below solve again)
     np.testing.assert_allclose(fast.solver.op.data, slow.solver.op.data, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(fast.solver.eta, slow.solver.eta, rtol=1e-12, atol=1e-14)
     assert [t for t, _ in fast.solver._history] == [t for t, _ in slow.solver._history]
     for (_, a), (_, b) in zip(fast.solver._history, slow.solver._history):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+    # the diagnostics solve phi at the current state from different initial guesses (the
+    # compiled stage's from the next step's stage guess, for that step to reuse), so they
+    # agree to GMRES's tolerance, not to rounding: solve both to 1e-12 to compare closely
+    for m in (fast, slow):
+        m.solver.rtol, m.solver.atol = 1e-12, 1e-14
+    np.testing.assert_allclose(fast.diagnostics()["energy"], slow.diagnostics()["energy"], rtol=1e-10)
 
 
 def test_compiled_stage_follows_the_solver_settings_and_a_restored_workspace():
@@ -345,3 +351,83 @@ def test_a_surface_at_the_bed_stops_with_time_and_place_on_every_path(path):
         with np.errstate(all="ignore"):
             m.time_step()
     assert exc.value.time == 0.0 and exc.value.x == pytest.approx(m.x[i])
+
+
+@pytest.mark.parametrize("compiled_step", [True, False])
+def test_outputs_between_steps_do_not_change_the_run(compiled_step):
+    """An output between steps (``diagnostics``, ``velocity_at``) solves phi at the current
+    state as the next step's first stage would, and that step reuses it
+    (``_solve_first_stage``): the run with outputs every second step equals the run
+    without, bit for bit, with the same GMRES iterations and solves, through a ramp, a dt
+    changed for four steps, and an outside change of eta after an output. Where the step
+    cannot reuse the solve ahead (the outputs before steps 10 and 14, whose dt differs from
+    the one the stage guesses were built for, and before step 20, whose eta was changed
+    after it) it solves again, from the guesses it would have had without the output."""
+    runs = []
+    for outputs in (True, False):
+        m = PotentialFlowModel.from_scene(_flume_scene())
+        m.use_compiled_step = compiled_step
+        diags, counts = [], None
+        for i in range(36):
+            if outputs and i % 2 == 0:
+                diags.append(m.diagnostics()["energy"])
+                m.velocity_at(np.array([4.0]), np.array([-0.1]))
+            if i == 20:
+                m.eta[40] += 1e-4          # from outside, after the output of step 20
+            m.time_step(m.dt * (0.9 if 10 <= i < 14 else 1.0))
+            if i == 9:
+                counts = (m.solver.total_iterations, m.solver.solves)
+        runs.append((m, diags, counts))
+    (a, diags, counts_a), (b, _, counts_b) = runs
+    np.testing.assert_array_equal(a.eta, b.eta)
+    np.testing.assert_array_equal(a.phi_s, b.phi_s)
+    assert counts_a == counts_b                       # every solve ahead reused
+    assert a.solver.solves == b.solver.solves + 3     # the three that could not be
+    assert len(diags) == 18 and np.all(np.isfinite(diags))
+
+
+def test_output_solve_ahead_gives_the_diagnostics_of_the_numpy_path():
+    """The diagnostics read from the first stage solved ahead equal those of the path
+    without numba (its own solve at the current state) to the solver's tolerance."""
+    fast = PotentialFlowModel.from_scene(_flume_scene())
+    m = fast
+    slow = PotentialFlowModel(m.grid, m.target, order=6, boundary="relaxation", generation=3.0,
+                              absorption=3.0, dt=m.dt, use_numba=False)
+    for _ in range(25):
+        fast.time_step()
+        slow.time_step()
+    slow.eta, slow.phi_s = fast.eta.copy(), fast.phi_s.copy()   # one state (the paths round apart)
+    for m in (fast, slow):       # solved to 1e-12, so that the two guesses do not show
+        m.solver.rtol, m.solver.atol = 1e-12, 1e-14
+    d_fast, d_slow = fast.diagnostics(), slow.diagnostics()
+    assert fast._first_stage is not None and slow._first_stage is None
+    np.testing.assert_allclose(d_fast["energy"], d_slow["energy"], rtol=1e-10)
+    xq, zq = np.array([2.0, 6.0, 9.0]), np.array([-0.05, -0.2, -0.4])
+    for a, b in zip(fast.velocity_at(xq, zq), slow.velocity_at(xq, zq)):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+def test_a_solve_ahead_survives_a_checkpoint(tmp_path):
+    """A checkpoint written after an output (a first stage solved ahead, not yet reused):
+    the restored model continues as the uninterrupted run, state and solve counts alike."""
+    import h5py
+
+    from coupler.output.checkpoint import load_state, save_state
+
+    run = PotentialFlowModel.from_scene(_flume_scene())
+    for _ in range(12):
+        run.time_step()
+    run.diagnostics()
+    assert run._first_stage is not None
+    with h5py.File(tmp_path / "ck.h5", "w") as f:
+        save_state(run, f.create_group("m"))
+    restored = PotentialFlowModel.from_scene(_flume_scene())
+    with h5py.File(tmp_path / "ck.h5", "r") as f:
+        load_state(restored, f["m"])
+    for _ in range(6):
+        run.time_step()
+        restored.time_step()
+    np.testing.assert_array_equal(restored.eta, run.eta)
+    np.testing.assert_array_equal(restored.phi_s, run.phi_s)
+    assert (restored.solver.solves, restored.solver.total_iterations) == (run.solver.solves,
+                                                                         run.solver.total_iterations)
