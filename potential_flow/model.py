@@ -274,7 +274,8 @@ class PotentialFlowModel:
         solve, and a run's trajectory and iteration counts do not depend on its outputs."""
         sv = self.solver
         x0 = self._stage_guess(0)
-        history = list(sv._history)
+        # new tuples, not the solver's own: a checkpoint writes an object it meets twice only once
+        history = [(t, p) for t, p in sv._history]
         phi, eta_x, phis_x, w, (eta_t, phis_t) = sv.solve_fd_stage(
             self.eta, self.phi_s, self.time, x0, self.g, *self._compiled_stage)
         self._first_stage = ((self.iteration, self.time, self._ghist_dt, bool(self._ghist),

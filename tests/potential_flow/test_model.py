@@ -407,9 +407,13 @@ def test_output_solve_ahead_gives_the_diagnostics_of_the_numpy_path():
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
 
 
-def test_a_solve_ahead_survives_a_checkpoint(tmp_path):
+@pytest.mark.parametrize("next_dt", [1.0, 0.9])
+def test_a_solve_ahead_survives_a_checkpoint(tmp_path, next_dt):
     """A checkpoint written after an output (a first stage solved ahead, not yet reused):
-    the restored model continues as the uninterrupted run, state and solve counts alike."""
+    the restored model continues as the uninterrupted run, state and solve counts alike,
+    whether the next step reuses it or (another dt) puts the solver's guess history back
+    (helper-27's review: that history once shared its tuples with the solver's, which the
+    checkpoint writes once, and the restored run failed)."""
     import h5py
 
     from coupler.output.checkpoint import load_state, save_state
@@ -424,9 +428,9 @@ def test_a_solve_ahead_survives_a_checkpoint(tmp_path):
     restored = PotentialFlowModel.from_scene(_flume_scene())
     with h5py.File(tmp_path / "ck.h5", "r") as f:
         load_state(restored, f["m"])
-    for _ in range(6):
-        run.time_step()
-        restored.time_step()
+    for i in range(6):
+        run.time_step(run.dt * (next_dt if i == 0 else 1.0))
+        restored.time_step(restored.dt * (next_dt if i == 0 else 1.0))
     np.testing.assert_array_equal(restored.eta, run.eta)
     np.testing.assert_array_equal(restored.phi_s, run.phi_s)
     assert (restored.solver.solves, restored.solver.total_iterations) == (run.solver.solves,
