@@ -151,7 +151,7 @@ class PotentialFlowModel:
         self.breaking_filter = breaking_filter
         self.breaking_acceleration = breaking_acceleration
         self.breaking_events = 0
-        self._phi_cache = None         # (iteration, phi) at the current state
+        self._phi_cache = None         # (iteration, eta, phi_s, phi): phi at that state
         # the next step's first stage, solved ahead for an output at the current state
         # (:meth:`_solve_first_stage`), with what it was solved from
         self._first_stage = None
@@ -264,7 +264,7 @@ class PotentialFlowModel:
 
     def _solver_key(self):
         sv = self.solver
-        return (sv.solver, sv.rtol, sv.atol, sv.restart, sv.maxiter)
+        return (sv.solver, sv.rtol, sv.atol, sv.restart, sv.maxiter, self.g)
 
     def _solve_first_stage(self):
         """phi at the current state, solved as the next step's first stage will solve it (its
@@ -273,6 +273,8 @@ class PotentialFlowModel:
         steps (diagnostics, kinematics, the coupler's frames) then costs no extra Laplace
         solve, and a run's trajectory and iteration counts do not depend on its outputs."""
         sv = self.solver
+        if self._first_stage is not None:   # superseded (the state changed since): undo its history
+            sv._history = [tuple(h) for h in self._first_stage[0][7]]
         x0 = self._stage_guess(0)
         # new tuples, not the solver's own: a checkpoint writes an object it meets twice only once
         history = [(t, p) for t, p in sv._history]
@@ -394,7 +396,7 @@ class PotentialFlowModel:
             self._glast = self._gcur[-1]
         self._gcur, self._ginc = [], []
         phi0, eta_x0, phis_x0, w0 = self._stage0
-        self._phi_cache = (self.iteration, phi0)
+        self._phi_cache = (self.iteration, self.eta.copy(), self.phi_s.copy(), phi0)
         if self.long_wave is not None:   # eta and Q at the zones' edges at t0 (the stage-0 solution)
             idx = self.long_wave.index
             q = edge_flux(self.grid, phi0, self.eta, eta_x0, self.solver.h_x, self._lw_dx_rows, self.solver.Dz, idx)
@@ -453,16 +455,18 @@ class PotentialFlowModel:
 
     # ------------------------------------------------------------------ output
     def _current_phi(self):
-        if self._phi_cache is not None and self._phi_cache[0] == self.iteration:
-            return self._phi_cache[1]
+        c = self._phi_cache   # by value: a state changed since (from outside, a repair) is solved again
+        if (c is not None and len(c) == 4 and c[0] == self.iteration and np.array_equal(c[1], self.eta)
+                and np.array_equal(c[2], self.phi_s)):
+            return c[3]
         if self._compiled_stage is not None and self.solver.compiled_stage:
             phi = self._solve_first_stage().reshape(self.grid.shape)
-            self._phi_cache = (self.iteration, phi)
+            self._phi_cache = (self.iteration, self.eta.copy(), self.phi_s.copy(), phi)
             return phi
         history = list(self.solver._history)   # an output leaves the guesses as they were
         phi, _ = self._solve(self.eta, self.phi_s, self.time)
         self.solver._history = history
-        self._phi_cache = (self.iteration, phi)
+        self._phi_cache = (self.iteration, self.eta.copy(), self.phi_s.copy(), phi)
         return phi
 
     def eta_at(self, x) -> np.ndarray:

@@ -435,3 +435,29 @@ def test_a_solve_ahead_survives_a_checkpoint(tmp_path, next_dt):
     np.testing.assert_array_equal(restored.phi_s, run.phi_s)
     assert (restored.solver.solves, restored.solver.total_iterations) == (run.solver.solves,
                                                                          run.solver.total_iterations)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_an_output_after_the_state_changed_reads_the_new_state(compiled):
+    """diagnostics() at one step count, the state changed (phi_s halved), diagnostics() again:
+    the energy is the new state's, that of a model given this state afresh (the phi an output
+    reads was keyed on the step count alone; helper-27's review); and the next step is the
+    one the model given the new state afresh takes."""
+    def make():
+        m = PotentialFlowModel.from_scene(_flume_scene())
+        if not compiled:
+            m = PotentialFlowModel(m.grid, m.target, order=6, boundary="relaxation", generation=3.0,
+                                   absorption=3.0, dt=m.dt, use_numba=False)
+        return m
+    m, fresh = make(), make()
+    for _ in range(20):
+        m.time_step()
+        fresh.time_step()
+    before = m.diagnostics()["energy"]
+    m.phi_s = 0.5 * m.phi_s
+    fresh.phi_s = 0.5 * fresh.phi_s
+    for x in (m, fresh):
+        x.solver.rtol, x.solver.atol = 1e-12, 1e-14
+    after = m.diagnostics()["energy"]
+    assert abs(after - before) > 0.1 * abs(before)
+    np.testing.assert_allclose(after, fresh.diagnostics()["energy"], rtol=1e-10)
