@@ -16,9 +16,10 @@ from numba import njit
 
 
 @njit(cache=True)
-def relax_generation(eta, phi_s, lo, gamma, basis, e_hat, p_hat, omega_n, t, table_u, table_c,
-                     xg, r, ramp_current, mean_u, mean_p0, mean_c):
-    """Blend nodes lo .. lo + gamma.size - 1 toward the generation zone's target at t:
+def relax_generation(eta, phi_s, t, r, lo, gamma, basis, e_hat, p_hat, omega_n, table_u, table_c,
+                     xg, ramp_current, mean_u, mean_p0, mean_c):
+    """Blend nodes lo .. lo + gamma.size - 1 toward the generation zone's target at t
+    (the arguments after t and r: ``RelaxationZones.generation_args``):
     eta_T = Re sum_n basis[j, n] e_hat[n] exp(-i omega_n[n] t) and phi_T the same with p_hat
     plus table_u x - table_c t (the table's own current and Bernoulli constant); then the
     ramp R = r on the whole target (``ramp_current``) or on the wave only, about the mean
@@ -53,9 +54,10 @@ def relax_generation(eta, phi_s, lo, gamma, basis, e_hat, p_hat, omega_n, t, tab
 
 
 @njit(cache=True)
-def relax_absorption(eta, phi_s, lo, gamma, absorb_phi, with_current, xa, t, r, ramp_current,
+def relax_absorption(eta, phi_s, t, r, lo, gamma, absorb_phi, with_current, xa, ramp_current,
                      mean_u, mean_p0, mean_c):
-    """Blend nodes lo .. lo + gamma.size - 1 toward eta_T = 0 and (``absorb_phi``)
+    """Blend nodes lo .. lo + gamma.size - 1 (the arguments after t and r:
+    ``RelaxationZones.absorption_args``) toward eta_T = 0 and (``absorb_phi``)
     phi_T = mean_u X + mean_p0 - mean_c t at the return-current coordinate X = xa (ramped
     by r with ``ramp_current``), or phi_T = 0 without a current."""
     for j in range(gamma.size):

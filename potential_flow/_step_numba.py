@@ -34,15 +34,13 @@ _C = (0.0, 0.5, 0.5, 1.0)
 
 @njit(cache=True, error_model="numpy")
 def _relax(eta, phi_s, t, r, gen, absn):
-    """The zones' blends at time t with ramp factor r (``RelaxationZones._apply_compiled``
-    with ``refresh=False``); ``gen`` and ``absn`` as built by
-    ``PotentialFlowModel._compiled_step_args``, their first entry whether the zone exists."""
+    """The zones' blends at time t with ramp factor r (``RelaxationZones.apply`` with
+    ``refresh=False``); ``gen`` and ``absn`` as ``RelaxationZones.generation_args`` and
+    ``absorption_args`` build them, their first entry whether the zone blends."""
     if gen[0]:
-        relax_generation(eta, phi_s, gen[1], gen[2], gen[3], gen[4], gen[5], gen[6], t, gen[7],
-                         gen[8], gen[9], r, gen[10], gen[11], gen[12], gen[13])
+        relax_generation(eta, phi_s, t, r, *gen[1:])
     if absn[0]:
-        relax_absorption(eta, phi_s, absn[1], absn[2], absn[3], absn[4], absn[5], t, r, absn[6],
-                         absn[7], absn[8], absn[9])
+        relax_absorption(eta, phi_s, t, r, *absn[1:])
 
 
 @njit(cache=True, error_model="numpy")

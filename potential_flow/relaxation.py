@@ -257,46 +257,45 @@ class RelaxationZones:
                  0.0, 0.0, 0.0),
                 (False, 0, e, False, False, e, False, 0.0, 0.0, 0.0))
 
+    def generation_args(self) -> tuple:
+        """(whether the generation zone blends, then ``_relax_numba.relax_generation``'s
+        arguments after t and r)."""
+        if self._gen is None or self.target is None:
+            return self.idle_blend_args()[0]
+        tab = self._table
+        return (True, int(self._gen.start), self._gm, tab.basis, tab.Ehat, tab.Phat, tab.omega_n,
+                float(tab.U), float(tab.C), self._xg, bool(self.ramp_current), self._U, self._p0,
+                self._C)
+
+    def absorption_args(self) -> tuple:
+        """(whether the absorption zone blends, then ``_relax_numba.relax_absorption``'s
+        arguments after t and r), at the return-current coordinate of the last refresh."""
+        if self._abs is None:
+            return self.idle_blend_args()[1]
+        xa = self._xa if self._variance is None else self._variance.coordinate
+        return (True, int(self._abs.start), self._ga, bool(self.absorb_phi), self._U != 0.0,
+                np.ascontiguousarray(xa, float), bool(self.ramp_current), self._U, self._p0,
+                self._C)
+
     def compiled_blend_args(self):
-        """The zones' blends as ``_step_numba.rk4_fd_step`` takes them, (generation,
-        absorption) tuples led by whether the zone blends, the ramp and time left out (the
-        step's stages supply them); None where :meth:`apply` would not take the compiled
-        path. The absorption zone's return-current coordinate is the one of the last
-        refresh (the stages do not refresh it)."""
+        """The zones' blends as ``_step_numba.rk4_fd_step`` takes them: (generation_args,
+        absorption_args), or None where :meth:`apply` would not take the compiled path. The
+        stages do not refresh the absorption zone's return-current coordinate."""
         if not (self.use_numba and self.long_wave is None and _numba_blends is not None):
             return None
-        if self._gen is not None and self.target is not None:
-            tab = self._table
-            gen = (True, int(self._gen.start), self._gm, tab.basis, tab.Ehat, tab.Phat, tab.omega_n,
-                   float(tab.U), float(tab.C), self._xg, bool(self.ramp_current), self._U,
-                   self._p0, self._C)
-        else:
-            gen = self.idle_blend_args()[0]
-        if self._abs is not None:
-            xa = self._xa if self._variance is None else self._variance.coordinate
-            absn = (True, int(self._abs.start), self._ga, bool(self.absorb_phi), self._U != 0.0,
-                    np.ascontiguousarray(xa, float), bool(self.ramp_current), self._U, self._p0,
-                    self._C)
-        else:
-            absn = self.idle_blend_args()[1]
-        return gen, absn
+        return self.generation_args(), self.absorption_args()
 
     def _apply_compiled(self, t, eta, phi_s, refresh):
         """:meth:`apply` without long-wave absorption, one compiled call per zone."""
         relax_generation, relax_absorption = _numba_blends
         r = ramp(t, self.ramp_time)
-        if self._gen is not None and self.target is not None:
-            tab = self._table
-            relax_generation(eta, phi_s, self._gen.start, self._gm, tab.basis, tab.Ehat, tab.Phat,
-                             tab.omega_n, float(t), float(tab.U), float(tab.C), self._xg, r,
-                             self.ramp_current, self._U, self._p0, self._C)
+        gen = self.generation_args()
+        if gen[0]:
+            relax_generation(eta, phi_s, float(t), r, *gen[1:])
         if self._abs is not None:
             if self._variance is not None and refresh:   # the wave left, before it is damped
                 self._variance.update(eta)
-            xa = self._xa if self._variance is None else self._variance.coordinate
-            relax_absorption(eta, phi_s, self._abs.start, self._ga, self.absorb_phi, self._U != 0.0,
-                             np.ascontiguousarray(xa, float), float(t), r, self.ramp_current,
-                             self._U, self._p0, self._C)
+            relax_absorption(eta, phi_s, float(t), r, *self.absorption_args()[1:])
 
 
 def _as_slice(mask: np.ndarray) -> slice | None:
