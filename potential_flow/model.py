@@ -237,7 +237,7 @@ class PotentialFlowModel:
         eta, phi_s = y
         s = self._stage
         x0 = self._stage_guess(s) if s is not None else None
-        fast = self._compiled_stage if self.solver.compiled_stage else None
+        fast = self._fd_stage
         pre = self._reused if s == 0 else None
         if pre is not None:    # solved ahead for an output at this state (_solve_first_stage)
             phi, eta_x, phis_x, w, eta_t, phis_t = pre[:6]
@@ -261,6 +261,11 @@ class PotentialFlowModel:
         if self._stage0 is None:
             self._stage0 = (phi, eta_x, phis_x, w)
         return rhs
+
+    @property
+    def _fd_stage(self):
+        """The x-stencils of the compiled stage while the solver takes it, else None."""
+        return self._compiled_stage if self.solver.compiled_stage else None
 
     def _solver_key(self):
         sv = self.solver
@@ -294,7 +299,7 @@ class PotentialFlowModel:
         if got is None:
             return None
         (it, t, gdt, had_hist, key, eta, phi_s, history), stage = got
-        if (self._compiled_stage is None or not self.solver.compiled_stage or it != self.iteration
+        if (self._fd_stage is None or it != self.iteration
                 or t != t0 or (had_hist and gdt != dt) or tuple(key) != self._solver_key()
                 or not np.array_equal(eta, self.eta) or not np.array_equal(phi_s, self.phi_s)):
             # not reused: the solver's guess history as if the solve ahead had not been
@@ -311,8 +316,7 @@ class PotentialFlowModel:
         """(relax, generation, absorption, fd_stage arguments) for ``rk4_fd_step``, or
         None where a step needs the stage-by-stage path (spectral x-derivatives, the
         NumPy or direct solver, long-wave absorption, numba missing)."""
-        if not (self.use_compiled_step and _rk4_fd_step is not None
-                and self._compiled_stage is not None and self.solver.compiled_stage
+        if not (self.use_compiled_step and _rk4_fd_step is not None and self._fd_stage is not None
                 and self.eta.dtype == np.float64 and self.phi_s.dtype == np.float64):
             return None
         relax = self.zones is not None and self.relax_stages
@@ -459,7 +463,7 @@ class PotentialFlowModel:
         if (c is not None and len(c) == 4 and c[0] == self.iteration and np.array_equal(c[1], self.eta)
                 and np.array_equal(c[2], self.phi_s)):
             return c[3]
-        if self._compiled_stage is not None and self.solver.compiled_stage:
+        if self._fd_stage is not None:
             phi = self._solve_first_stage().reshape(self.grid.shape)
             self._phi_cache = (self.iteration, self.eta.copy(), self.phi_s.copy(), phi)
             return phi
