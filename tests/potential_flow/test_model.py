@@ -236,6 +236,13 @@ def _flume_scene(**farfield):
         "bathymetry": {"x": [0.0, 5.0, 8.0, 12.0], "h": [0.6, 0.6, 0.45, 0.45]}})
 
 
+def _numpy_flume(m):
+    """The flume of ``_flume_scene`` built on ``m``'s grid and target without numba (its
+    own Laplace solves, NumPy blends)."""
+    return PotentialFlowModel(m.grid, m.target, order=6, boundary="relaxation", generation=3.0,
+                              absorption=3.0, dt=m.dt, use_numba=False)
+
+
 @pytest.mark.parametrize("case", ["periodic", "flume", "flume_imposed_current", "flume_unrelaxed_stages",
                                   "steep_smoothed_changing_dt"])
 def test_compiled_step_equals_the_step_stage_by_stage(case):
@@ -390,9 +397,7 @@ def test_output_solve_ahead_gives_the_diagnostics_of_the_numpy_path():
     """The diagnostics read from the first stage solved ahead equal those of the path
     without numba (its own solve at the current state) to the solver's tolerance."""
     fast = PotentialFlowModel.from_scene(_flume_scene())
-    m = fast
-    slow = PotentialFlowModel(m.grid, m.target, order=6, boundary="relaxation", generation=3.0,
-                              absorption=3.0, dt=m.dt, use_numba=False)
+    slow = _numpy_flume(fast)
     for _ in range(25):
         fast.time_step()
         slow.time_step()
@@ -445,10 +450,7 @@ def test_an_output_after_the_state_changed_reads_the_new_state(compiled):
     one the model given the new state afresh takes."""
     def make():
         m = PotentialFlowModel.from_scene(_flume_scene())
-        if not compiled:
-            m = PotentialFlowModel(m.grid, m.target, order=6, boundary="relaxation", generation=3.0,
-                                   absorption=3.0, dt=m.dt, use_numba=False)
-        return m
+        return m if compiled else _numpy_flume(m)
     m, fresh = make(), make()
     for _ in range(20):
         m.time_step()
@@ -461,3 +463,7 @@ def test_an_output_after_the_state_changed_reads_the_new_state(compiled):
     after = m.diagnostics()["energy"]
     assert abs(after - before) > 0.1 * abs(before)
     np.testing.assert_allclose(after, fresh.diagnostics()["energy"], rtol=1e-10)
+    m.time_step()
+    fresh.time_step()
+    np.testing.assert_array_equal(m.eta, fresh.eta)
+    np.testing.assert_array_equal(m.phi_s, fresh.phi_s)
