@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from sph.particles import BOUNDARY, BUFFER, FLUID
+
 
 class GuardError(RuntimeError):
     def __init__(self, step: int, time: float, cause: str):
@@ -46,7 +48,7 @@ class Guards:
         n_bad, n_out = guard_scan(ps.pos, ps.vel, ps.rho, ps.ptype, self.lo, self.hi, self.rho_min,
                                   self.rho_max, mask)
         if n_bad:
-            raise GuardError(model.iteration, model.time, f"{n_bad} particles with non-finite values")
+            raise GuardError(model.iteration, model.time, self._why_non_finite(model, n_bad))
         if n_out:
             too_many = model.excluded + n_out > self.max_fraction * self.n_fluid0
             why = self._why_excluded(ps, mask) if too_many else ""   # before the removal
@@ -61,6 +63,28 @@ class Guards:
                 and model.iteration % self.ENERGY_EVERY == 0:
             self._check_energy(model)
         return n_out
+
+    @staticmethod
+    def _why_non_finite(model, n_bad: int) -> str:
+        """Which particles (by type) hold which non-finite values, and where: their
+        positions at the start of the step (``pos_pre`` of the symplectic scheme) where
+        those are kept, else the finite ones of now."""
+        ps = model.particles
+        bad_pos = ~np.isfinite(ps.pos).all(axis=1)
+        bad_vel = ~np.isfinite(ps.vel).all(axis=1)
+        bad_rho = ~np.isfinite(ps.rho)
+        bad = bad_pos | bad_vel | bad_rho
+        names = {FLUID: "fluid", BOUNDARY: "boundary", BUFFER: "buffer"}
+        kinds = ", ".join(f"{int(np.sum(bad & (ps.ptype == t)))} {name}" for t, name in names.items()
+                          if np.any(bad & (ps.ptype == t)))
+        fields = ", ".join(f for f, sel in (("position", bad_pos), ("velocity", bad_vel), ("density", bad_rho))
+                           if sel.any())
+        where = ps.extra.get("pos_pre", ps.pos)[bad]
+        where = where[np.isfinite(where).all(axis=1)]
+        at = (f" at x = {where[:, 0].min():.4g}..{where[:, 0].max():.4g} m, "
+              f"z = {where[:, -1].min():.4g}..{where[:, -1].max():.4g} m" if where.size else "")
+        return (f"{n_bad} particles ({kinds}) with non-finite {fields}{at} after a step of "
+                f"dt = {model.last_dt:.4g} s: the run has gone unstable; lower sph.cfl or raise sph.coefsound")
 
     def _why_excluded(self, ps, mask) -> str:
         """Which criterion removed the particles of ``mask`` (this step's), where, and the key

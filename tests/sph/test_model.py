@@ -178,6 +178,28 @@ def test_guards_exclude_and_raise():
         m2.step()
 
 
+def test_non_finite_stop_says_what_and_where():
+    """A zero density (1 / rho in the compiled kernels, which divide as NumPy does in
+    their parallel loops) stops the step with a GuardError naming the particles' type,
+    the fields and where they were at the start of the step, not a ZeroDivisionError."""
+    m = small_model()
+    ps = m.particles
+    i = np.nonzero(ps.ptype == FLUID)[0][3]
+    x0, z0 = ps.pos[i]
+    ps.rho[i] = 0.0
+    with pytest.raises(GuardError) as err:
+        m.step()
+    cause = err.value.cause
+    assert "fluid) with non-finite" in cause and "density" in cause and "sph.cfl" in cause, cause
+    lo_x, hi_x = (float(v) for v in cause.split(" at x = ")[1].split(" m,")[0].split(".."))
+    assert lo_x <= x0 <= hi_x, cause
+    m2 = small_model()
+    j = np.nonzero(m2.particles.ptype == BOUNDARY)[0][0]
+    m2.particles.vel[j] = [np.nan, 0.0]
+    with pytest.raises(GuardError, match=r"particles \(.*boundary\) with non-finite velocity"):
+        m2.step()
+
+
 def test_mach_guard_names_speed_place_and_limit():
     m = small_model(max_mach=0.3)
     c0 = m.eos.c0
