@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from potential_flow.stencils import (derivative_matrix, fornberg_weights, lagrange_weights,
-                                     stencil_indices)
+                                     stencil_indices, stencil_weights, x_boundary_order)
 
 
 def test_fornberg_classical_weights():
@@ -39,6 +39,31 @@ def test_observed_order_centred_periodic(order):
 def test_stencils_stay_inside():
     idx = stencil_indices(10, 7, periodic=False)
     assert idx.min() == 0 and idx.max() == 9 and idx.shape == (10, 7)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("order,n", [(4, 23), (6, 40), (8, 9), (8, 31)])
+def test_compiled_stencil_apply_equals_numpy(periodic, order, n):
+    """``_gmres_numba.stencil_apply`` (the x-derivatives of the surface fields in the
+    compiled stage, the compiled step and ``model._StencilDerivative``) against its NumPy
+    twin out[i] = sum_a w[i, a] f[idx[i, a]] and the sparse matrix the NumPy path applies:
+    first and second derivatives on every row (the wrapped rows of a periodic grid, the
+    one-sided and lower-order boundary rows of a walled one), random data, stretched
+    nodes, and a grid of a single stencil (n = order + 1)."""
+    stencil_apply = pytest.importorskip("potential_flow._gmres_numba").stencil_apply
+    rng = np.random.default_rng(order + n)
+    length = 3.0
+    x = (np.arange(n) * length / n if periodic
+         else length * np.sin(0.5 * np.pi * np.linspace(0, 1, n)) ** 2)   # non-uniform, walls
+    f = rng.standard_normal(n)
+    bo = None if periodic else x_boundary_order(order)
+    idx, w = stencil_weights(x, order, 2, periodic, length, bo)
+    for deriv in (1, 2):
+        wd = np.ascontiguousarray(w[deriv])
+        got = stencil_apply(np.ascontiguousarray(idx, np.int64), wd, f, np.full(n, np.nan))
+        np.testing.assert_allclose(got, (wd * f[idx]).sum(1), rtol=1e-12, atol=1e-12 * np.abs(wd).max())
+        D = derivative_matrix(x, order, deriv, periodic, length, bo)
+        np.testing.assert_allclose(got, D @ f, rtol=1e-12, atol=1e-12 * np.abs(wd).max())
 
 
 def test_lagrange_interpolation():

@@ -15,9 +15,9 @@ DP = 0.02
 H = np.sqrt(2) * DP
 
 
-def random_set(n=400, seed=0):
+def random_set(n=400, seed=0, width=12 * H):
     rng = np.random.default_rng(seed)
-    pos = rng.uniform(0, 12 * H, (n, 2))
+    pos = rng.uniform(0, width, (n, 2))
     ptype = rng.choice([FLUID, BOUNDARY, BUFFER], size=n, p=[0.6, 0.3, 0.1])
     vel = rng.normal(0, 1.0, (n, 2))
     eos = TaitEOS.from_swl(1000.0, 20.0, 9.81, 1.0)
@@ -62,6 +62,92 @@ def test_fused_interaction_equals_reference(kernel, visc, ddt, dbound, bcont, dt
     assert np.all(ace[ps.ptype != FLUID] == 0) and np.all(ar[ps.ptype == BUFFER] == 0)
 
 
+def test_fused_interaction_on_a_dense_set_grows_the_list_and_equals_reference():
+    """More neighbours than the list's initial capacity (about 180 a particle against 64):
+    the list pass must report the overflow so that the capacity doubles and the list is
+    rebuilt; a truncated row would drop pairs silently. The fused loop over the rebuilt
+    list equals the brute-force twin."""
+    ps, cells, eos = random_set(n=300, seed=11, width=5 * H)
+    assert cells.nl_capacity > 64 and cells.nl_count.max() > 64
+    prm = InteractionParams(h=H, kernel_id=kernels.KERNEL_IDS["wendland"], c0=eos.c0, rho0=1000.0, gamma=7.0,
+                            B=eos.B, gravity=9.81, visc_mode=VISC_ARTIFICIAL, alpha=0.05, ddt_mode=DDT_FOURTAKAS,
+                            ddt_bound=DDT_BOUND_CANCEL, delta=0.1, bound_continuity=True)
+    ar, ace, vdt = interact(ps, cells, prm)
+    ar_r, ace_r, vdt_r = interact_reference(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, prm)
+    for got, ref in ((ar, ar_r), (ace, ace_r), (vdt, vdt_r)):
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def _sorted_set(pos, ptype, rho, mass, ghost=None, vel=None, margin=2 * H):
+    """A particle set sorted into a cell list (no motion since the sort) of cells covering
+    the particles' box widened by ``margin`` (0: the outermost particles on the grid's edges)."""
+    ps = ParticleSet(pos, vel, rho, ptype.astype(np.int8), mass=mass)
+    if ghost is not None:
+        ps.add_array("ghost", ghost)
+    cells = CellList(pos.min(0) - margin, pos.max(0) + margin, 2 * H)
+    ps.permute(cells.build(ps.pos))
+    cells.finish(ps.pos)
+    return ps, cells
+
+
+def _ghost_modes(pos, rho, mass, ptype, ghost, kernel_name):
+    """Which branch of the ghost density each BOUNDARY particle takes (0 corrected, 1 Shepard,
+    2 no fluid: rho0), from the moment matrix of the docstring in NumPy."""
+    from sph.boundaries import DETERM_LIMIT
+    fl = ptype != BOUNDARY
+    modes = []
+    for a in np.flatnonzero(ptype == BOUNDARY):
+        d = ghost[a] - pos[fl]
+        r = np.hypot(d[:, 0], d[:, 1])
+        s = r < 2 * H
+        v = (mass[fl] / rho[fl])[s]
+        w = kernels.kernel_w(kernel_name, r[s], H)
+        g = kernels.kernel_f(kernel_name, r[s], H)[:, None] * d[s]
+        g[r[s] < 1e-9] = 0.0
+        rows = np.column_stack([w, g]).T                       # (W, W_x, W_z)
+        A = (v * rows) @ np.column_stack([np.ones(s.sum()), -d[s]])
+        modes.append(0 if s.any() and np.linalg.det(A) >= DETERM_LIMIT else 1 if A[0, 0] > 0 else 2)
+    return np.array(modes)
+
+
+@pytest.mark.parametrize("kernel_name", ["wendland", "cubic"])
+def test_ghost_density_branches_equal_reference(kernel_name):
+    """mDBC's ghost density against its twin on every branch: ghosts inside the fluid
+    (corrected), one next to a single isolated fluid particle (singular matrix: Shepard),
+    ghosts with no fluid or buffer particle within 2h (rho0), one exactly on a fluid
+    particle (r = 0: no gradient term), with buffer particles among the neighbours; and
+    a set without boundary particles (nothing changes)."""
+    from sph.geometry import lattice_box
+    rng = np.random.default_rng(21)
+    fl = lattice_box(0, 0.3, 0, 0.3, DP) + rng.uniform(-0.2, 0.2, (225, 2)) * DP
+    lone = np.array([[0.55, 0.45]])                       # an isolated fluid particle
+    bd = np.array([[0.1, -0.01], [0.2, -0.03], [-0.02, 0.15], [0.5, 0.45], [0.7, 0.1], [0.8, 0.5], [0.6, -0.2],
+                   [0.05, -0.01]])
+    ghost_bd = np.array([[0.1, 0.01], [0.2, 0.03], [0.02, 0.15], [0.55 + 0.5 * H, 0.45], [0.7, 0.2],
+                         [0.8, 0.6], [0.6, 0.3], fl[17]])
+    pos = np.concatenate([fl, lone, bd])
+    ptype = np.r_[np.zeros(len(fl) + 1), np.ones(len(bd))]
+    ptype[rng.choice(len(fl), 20, replace=False)] = BUFFER
+    rho = 1000 + rng.normal(0, 5, len(pos))
+    mass = 1000 * DP * DP * rng.uniform(0.9, 1.1, len(pos))
+    ghost = np.concatenate([np.full((len(fl) + 1, 2), np.nan), ghost_bd])
+    ps, cells = _sorted_set(pos, ptype, rho, mass, ghost)
+    kid = kernels.KERNEL_IDS[kernel_name]
+    g = ps.extra["ghost"]
+    out = ghost_density(ps.pos, ps.rho, ps.mass, ps.ptype, g, *cells.search_args(), H, kid, 1000.0)
+    ref = ghost_density_reference(ps.pos, ps.rho, ps.mass, ps.ptype, g, H, kernel_name, 1000.0)
+    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=0)
+    modes = _ghost_modes(ps.pos, ps.rho, ps.mass, ps.ptype, g, kernel_name)
+    assert np.bincount(modes, minlength=3).tolist() == [4, 1, 3]
+    assert np.all(out[ps.ptype == BOUNDARY][modes == 2] == 1000.0)
+    assert np.array_equal(out[ps.ptype != BOUNDARY], ps.rho[ps.ptype != BOUNDARY])
+    # no boundary particle: every density as it was
+    ps2, cells2 = _sorted_set(fl, np.zeros(len(fl)), rho[:len(fl)], mass[:len(fl)], np.zeros_like(fl))
+    out2 = ghost_density(ps2.pos, ps2.rho, ps2.mass, ps2.ptype, ps2.extra["ghost"], *cells2.search_args(), H, kid,
+                         1000.0)
+    assert np.array_equal(out2, ps2.rho)
+
+
 def test_ghost_density_equals_reference():
     ps, cells, eos = random_set(seed=3)
     # particles moved since the sort (random_set): the search window's slack must cover it
@@ -93,6 +179,43 @@ def test_point_sums_equal_reference():
                      int(cells.nc[0]), int(cells.nc[1]), H, 0)
     ref = point_sums_reference(pts, ps.pos, ps.vel, ps.rho, ps.mass, ps.ptype, H, "wendland")
     np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_point_sums_with_a_bed_and_edge_points_equal_reference():
+    """Gauge and probe sums against their twin where the kernel branches: bed particles
+    (BOUNDARY below z = 0) count in S with zero velocity, wall particles above z = 0 and
+    buffer particles do not; points on cell edges, on a particle, just outside the cell
+    grid (clamped to its edge cells; the outermost particles lie on the grid's edges), above
+    the water and far away (zero); no points."""
+    from sph.geometry import lattice_box
+    rng = np.random.default_rng(31)
+    fl = lattice_box(0, 0.3, 0, 0.2, DP) + rng.uniform(-0.2, 0.2, (150, 2)) * DP
+    bed = lattice_box(-0.04, 0.34, -0.04, 0.0, DP)               # two rows below z = 0
+    wall = lattice_box(-0.04, 0.0, 0.0, 0.3, DP)                 # a wall column above z = 0
+    pos = np.concatenate([fl, bed, wall])
+    ptype = np.r_[np.zeros(len(fl)), np.ones(len(bed) + len(wall))]
+    ptype[rng.choice(len(fl), 15, replace=False)] = BUFFER
+    rho = 1000 + rng.normal(0, 5, len(pos))
+    mass = 1000 * DP * DP * rng.uniform(0.9, 1.1, len(pos))
+    vel = rng.normal(0, 1, pos.shape)
+    ps, cells = _sorted_set(pos, ptype, rho, mass, vel=vel, margin=0.0)
+    edges = cells.lo + cells.size * np.array([[2, 1], [3, 2], [1, 1]])
+    pts = np.concatenate([rng.uniform([-0.05, -0.05], [0.35, 0.35], (60, 2)), edges, ps.pos[[5, 40]],
+                          [[cells.lo[0] - 0.5 * H, -0.01], [0.1, cells.lo[1] - 0.3 * H], [0.15, 0.29], [5.0, 5.0],
+                           [0.02, 0.005], [0.2, -0.01]]])
+    args = (ps.pos, ps.vel, ps.rho, ps.mass, ps.ptype)
+    grid = (cells.cell_start, cells.lo, cells.size, int(cells.nc[0]), int(cells.nc[1]), H, 0)
+    out = point_sums(pts, *args, *grid)
+    ref = point_sums_reference(pts, *args, H, "wendland")
+    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    assert np.all(out[-3] == 0.0)                                  # far away: nothing
+    assert np.all(ref[-6:-4, 0] > 0.05)                            # outside the grid, near particles
+    # the bed mattered: without it the sums near the bed are smaller
+    no_bed = ps.ptype.copy()
+    no_bed[(ps.ptype == BOUNDARY) & (ps.pos[:, 1] < 0)] = BUFFER
+    ref_nb = point_sums_reference(pts, ps.pos, ps.vel, ps.rho, ps.mass, no_bed, H, "wendland")
+    assert (ref[-2:, 0] - ref_nb[-2:, 0]).min() > 0.2
+    assert point_sums(np.zeros((0, 2)), *args, *grid).shape == (0, 3)
 
 
 def test_fourtakas_diffusion_vanishes_on_hydrostatic_column():

@@ -80,6 +80,31 @@ def test_small_kernels_equal_reference():
     assert nbad == 1 and nout == ref_out.sum() and np.array_equal(mask, ref_out)
 
 
+def test_gravity_and_limits_kernel_edge_cases_equal_reference():
+    """``add_gravity_and_limits`` against its twin where the random set of the test above
+    does not reach: the largest viscdt on a boundary or buffer particle (viscdt counts over
+    all particles, |a| and |v| over the fluid only), the fastest and most accelerated
+    particles not fluid, no fluid at all (|a|, |v| = 0), a single fluid particle and no
+    particles."""
+    s = rand_state(n=60, seed=9)
+    vd = np.abs(s["ar"])
+    nf = np.flatnonzero(s["ptype"] != FLUID)
+    vd[nf[0]] = 1e3                                        # the largest viscdt: not fluid
+    s["vel"][nf[1]] = [50.0, 0.0]                          # the fastest: not fluid
+    s["ace"][nf[2]] = [0.0, 500.0]                         # the largest acceleration: not fluid
+    cases = [(s["ace"], s["vel"], vd, s["ptype"]),
+             (s["ace"], s["vel"], vd, np.where(s["ptype"] == FLUID, BOUNDARY, s["ptype"]).astype(np.int8)),
+             (np.array([[0.3, -0.4]]), np.array([[1.0, 2.0]]), np.array([0.7]), np.array([FLUID], np.int8)),
+             (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0, np.int8))]
+    for ace, vel, visc, ptype in cases:
+        a1, a2 = ace.copy(), ace.copy()
+        got = add_gravity_and_limits(a1, vel, visc, ptype, 9.81)
+        ref = add_gravity_and_limits_reference(a2, vel, visc, ptype, 9.81)
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)
+        np.testing.assert_array_equal(a1, a2)
+    assert add_gravity_and_limits(s["ace"].copy(), s["vel"], vd, s["ptype"], 9.81)[2] == 1e3
+
+
 def test_dt_variable_formula():
     h, c0 = 0.02, 40.0
     assert dt_variable(h, c0, 0.2, 0.0, 0.0, 0.0) == pytest.approx(0.2 * h / c0)
