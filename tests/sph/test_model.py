@@ -60,9 +60,12 @@ def test_symplectic_kernels_equal_reference(bound_rho):
 
 def test_small_kernels_equal_reference():
     s = rand_state(seed=2)
-    eos = TaitEOS.from_swl(1000.0, 20.0, 9.81, 1.0)
-    np.testing.assert_allclose(pressure_nb(s["rho"], 1000.0, eos.B, 7.0, np.empty(300)), eos.pressure(s["rho"]),
-                               rtol=1e-12, atol=1e-12 * eos.B)
+    for gamma in (7.0, 1.0, 3.5, 20.0):   # 7 by multiplications, any other (sph.gamma, 1..20) by a power
+        eos = TaitEOS.from_swl(1000.0, 20.0, 9.81, 1.0, gamma=gamma)
+        got = pressure_nb(s["rho"], 1000.0, eos.B, gamma, np.empty(300))
+        np.testing.assert_allclose(got, eos.pressure(s["rho"]), rtol=1e-12, atol=1e-12 * eos.B)
+        if gamma == 1.0:                   # the linear closure p = c0^2 (rho - rho0)
+            np.testing.assert_allclose(got, eos.c0 ** 2 * (s["rho"] - 1000.0), rtol=1e-12, atol=1e-9 * eos.B)
     vd = np.abs(s["ar"])
     a1, a2 = s["ace"].copy(), s["ace"].copy()
     got = add_gravity_and_limits(a1, s["vel"], vd, s["ptype"], 9.81)
