@@ -62,3 +62,32 @@ def test_farfield_delivery_at_the_inlet():
     two = mod.farfield_delivery("2:16", duration=18.0)
     assert six["amplitude"] < 0.01 and six["phase"] < 1.0 and six["mean_level_mm"] < 0.3
     assert two["phase"] > 2 * six["phase"]
+
+
+def _dealiasing_module():
+    path = SCRIPT.parent / "spectral_dealiasing.py"
+    spec = importlib.util.spec_from_file_location("spectral_dealiasing", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_dealiasing_benchmark_truncation_and_interpolant():
+    """The truncation keeps modes up to M (mode M as its cosine on request) and the
+    interpolant reproduces a trigonometric polynomial between the nodes: checked on
+    sum_m (cos + sin) of m k x, whose truncations are known in closed form."""
+    import numpy as np
+
+    mod = _dealiasing_module()
+    L, n = 2.0, 12
+    x = np.arange(n) * L / n
+    k = 2 * np.pi / L
+
+    def f(x, modes, sines=True):
+        return sum(np.cos(m * k * x) + (np.sin(m * k * x) if sines else 0.0) / m for m in range(1, modes + 1))
+
+    full = f(x, 5)
+    np.testing.assert_allclose(mod.truncate(full, 3, False), f(x, 3), atol=1e-13)
+    np.testing.assert_allclose(mod.truncate(full, 4, True), f(x, 3) + np.cos(4 * k * x), atol=1e-13)
+    xs = np.linspace(0.03, 1.97, 17)
+    np.testing.assert_allclose(mod.series_at(f(x, 4), xs, L), f(xs, 4), atol=1e-12)

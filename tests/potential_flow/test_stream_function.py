@@ -81,7 +81,9 @@ def test_90pct_twenty_periods_fd_16ppw_spec():
                           "and by 50 T) but at 8 ppw removes harmonic 4. Smaller steps do not help "
                           "(5.3 % at Cr 0.125 and 0.0625): harmonics >= 4 of this wave add to 0.83 % "
                           "H at the crest, and 8 nodes carry the 4th only as the standing Nyquist "
-                          "cosine", strict=True)
+                          "cosine. Dealiased products do not help: an 8-point state stepped with "
+                          "12-column products and solves gives 5.29 % at Cr 0.125 "
+                          "(benchmarks/spectral_dealiasing.py)", strict=True)
 def test_50pct_twenty_periods_spectral_8ppw_spec():
     m = periodic_stream_model(0.5, ppw=8, x_derivatives="spectral")
     assert run_periods(m, 20) < 0.01
