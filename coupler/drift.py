@@ -78,15 +78,20 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     interval from t = 0 (``coupler.schedules.TimeInterval``): a run writes its final state
     at run.duration too, off the grid unless the duration is a multiple of the interval,
     and t2 - n T measured from there missed every snapshot. (The first snapshot may be off
-    the grid as well: an SPH that waited for the wave starts at 3.25 s.)"""
+    the grid as well: an SPH that waited for the wave starts at 3.25 s.) A record with fewer
+    than two snapshots up to the last one on the grid (that SPH ended before 3.5 s, say)
+    measures nothing: every bin NaN, every count 0 and t2 NaN, which ``write_drift`` notes."""
     steps, times = _snapshots(h5part)
-    if len(steps) < 2:
-        raise ValueError(f"{h5part}: fewer than two snapshots, no drift")
     T = wave.period
-    if interval is not None:
+    if interval is not None and len(steps):
         k = times / interval
         on_grid = np.flatnonzero(np.abs(k - np.round(k)) * interval <= ON_TIME_TOLERANCE * T + 1e-9)
-        steps, times = steps[:on_grid[-1] + 1], times[:on_grid[-1] + 1]
+        # none on the grid: an SPH that waited for the wave (first snapshot at its start) and
+        # ended before the next multiple of the interval; nothing measures then
+        n_keep = on_grid[-1] + 1 if on_grid.size else 0
+        steps, times = steps[:n_keep], times[:n_keep]
+    if len(steps) < 2:   # no window of a whole period: every bin NaN, no particle counted
+        return _unmeasured(wave, water_depth, n_bins, float(times[-1]) if len(times) else float("nan"))
     t2 = times[-1]
     cg = group_velocity(wave)
     with h5py.File(h5part, "r") as f:
@@ -125,11 +130,8 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     # snapshot (snapshot interval not dividing T) is left out rather than biased
     on_time = np.abs(t_at - t1) <= ON_TIME_TOLERANCE * T + 1e-9
     valid = ok & alive & np.isfinite(vel) & on_time
-    edges = np.linspace(-water_depth, 0.0, n_bins + 1)
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    u_sd = wave.stokes_drift(centres)
-    out = {"depth_bin": centres, "stokes_drift": u_sd,
-           "drift_analytic": u_sd + float(getattr(wave, "current", 0.0)), "t2": float(t2)}
+    edges, _, out = _bins(wave, water_depth, n_bins)
+    out["t2"] = float(t2)
     for name, region in (("buffer", xi < x0), ("fluid", xi >= x0), ("buffer_resident", (xi < x0) & resident)):
         sel = valid & region
         idx = np.clip(np.digitize(zi[sel], edges) - 1, 0, n_bins - 1)
@@ -138,6 +140,24 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
         with np.errstate(invalid="ignore", divide="ignore"):
             out[f"drift_{name}"] = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
         out[f"count_{name}"] = counts
+    return out
+
+
+def _bins(wave, water_depth: float, n_bins: int) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Depth-bin edges, their centres and the analytic profile there."""
+    edges = np.linspace(-water_depth, 0.0, n_bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    u_sd = wave.stokes_drift(centres)
+    return edges, centres, {"depth_bin": centres, "stokes_drift": u_sd,
+                            "drift_analytic": u_sd + float(getattr(wave, "current", 0.0))}
+
+
+def _unmeasured(wave, water_depth: float, n_bins: int, t2: float) -> dict:
+    """The result of a record too short to hold a whole period after any particle's t1."""
+    out = _bins(wave, water_depth, n_bins)[2] | {"t2": t2}
+    for name in ("buffer", "fluid", "buffer_resident"):
+        out[f"drift_{name}"] = np.full(n_bins, np.nan)
+        out[f"count_{name}"] = np.zeros(n_bins, dtype=np.int64)
     return out
 
 

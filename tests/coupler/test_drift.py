@@ -184,3 +184,27 @@ def test_a_run_too_short_to_measure_says_so(tmp_path):
 
     with xr.open_dataset(tmp_path / "full.nc", engine="h5netcdf") as ds:
         assert "note" not in ds.attrs and ds.attrs["t2_units"] == "s"
+
+
+@pytest.mark.parametrize("times", [(3.25, 3.4), (3.25,), (3.25, 3.5, 3.6)])
+def test_a_record_without_a_window_measures_nothing(tmp_path, times):
+    """An SPH that waited for the wave (first snapshot at its start, 3.25 s) and ended before
+    a whole period on the 0.5 s grid: NaN bins and zero counts, drift.nc noting why (it
+    raised IndexError, no snapshot on the grid, and the run exited 1)."""
+    import xarray as xr
+
+    from coupler.drift import write_drift
+
+    path = tmp_path / "p.h5part"
+    w = H5PartWriter(path)
+    pos = np.column_stack([np.linspace(-0.3, 2.0, 30), np.full(30, 0.5)])
+    for t in times:
+        w.write(float(t), pos, np.zeros_like(pos), np.full(30, 1000.0), np.zeros(30), np.arange(30),
+                np.where(pos[:, 0] < 0, 2, 0).astype(np.int8))
+    d = measure_drift(path, WAVE, x0=0.0, water_depth=1.0, ramp_time=3.0, x_end=10.0, interval=0.5)
+    for name in ("buffer", "fluid", "buffer_resident"):
+        assert np.all(np.isnan(d[f"drift_{name}"])) and d[f"count_{name}"].sum() == 0
+    np.testing.assert_allclose(d["drift_analytic"], WAVE.stokes_drift(d["depth_bin"]))
+    write_drift(tmp_path / "drift.nc", d, {})
+    with xr.open_dataset(tmp_path / "drift.nc", engine="h5netcdf") as ds:
+        assert "no particle was measured" in ds.attrs["note"] and ds.sizes["depth_bin"] == 10
