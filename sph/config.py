@@ -52,7 +52,7 @@ class SPHSection(Section):
                                 doc="velocity reduction profile across the damping zone")
     damping_strength: float = option(10.0, gt=0.0, units="s-1", doc="damping rate at the end of the zone "
                                       "(DualSPHysics' default; wavecouple check prints the zone's "
-                                      "reflection and the rate that reflects least)")
+                                      "reflection and, above 2 %, the rate that reflects least)")
     inlet: str = option("none", choices=("none", "uw", "u", "inout_u_plus"),
                         doc="wave inlet at the upstream end")
     buffer_width: float | None = option(None, gt=0.0, le=1e4, units="m",
