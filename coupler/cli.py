@@ -543,6 +543,9 @@ def _run_scene(scene, out, progress, restart: str | None = None, quiet: bool = F
         if stopped(exc):
             run_status.end(out, "stopped", sim.model.time, str(exc))
             return _fail(f"run stopped: {exc}; outputs so far are in {out}", EXIT_STOPPED)
+        # a defect: its traceback shows, and run_info.json no longer says "running" (the
+        # MPI ranks mark it so too)
+        run_status.end(out, "stopped", sim.model.time, f"{type(exc).__name__}: {exc}")
         raise
     run_status.end(out, "completed")
     print(summary(sim))

@@ -238,6 +238,23 @@ def test_a_step_past_rk4s_limit_is_refused_before_work(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_a_defect_during_the_run_leaves_run_info_stopped_not_running(tmp_path, monkeypatch):
+    """An unexpected exception (a bug: the drift file's IndexError of session 34) still shows
+    its traceback, and run_info.json says the run stopped, with the error and the time,
+    where it used to keep saying "running"."""
+    from coupler.simulation import Simulation
+
+    def finish_fails(self):
+        raise IndexError("index -1 is out of bounds")
+
+    monkeypatch.setattr(Simulation, "run", finish_fails)
+    with pytest.raises(IndexError):
+        main(["run", str(scene_file(tmp_path)), "--out", str(tmp_path / "o"), "--quiet"])
+    info = json.loads((tmp_path / "o" / "run_info.json").read_text())
+    assert info["status"] == "stopped" and info["stop_reason"] == "IndexError: index -1 is out of bounds"
+    assert info["stopped_at_s"] == 0.0
+
+
 def test_unstable_run_stops_with_exit_3_and_readable_outputs(tmp_path, capsys):
     """The breaking guard (farfield.breaking_acceleration, here 0.02 g, below this wave's own
     a omega^2 = 0.04 g) stops the run as a steep or unstable wave does: exit 3, where and why,
