@@ -45,6 +45,8 @@ def window_whole_periods(t, t_start: float, t_end: float, period: float):
 def gauge_errors(t, eta, eta_target, omega: float, period: float, t_start: float, t_end: float | None = None):
     """First-harmonic amplitude error (relative) and phase error (degrees) over whole periods."""
     t = np.asarray(t, float)
+    if t.size == 0:   # no records (an SPH stopped while it waited for the wave)
+        return float("nan"), float("nan")
     t_end = t[-1] if t_end is None else t_end
     m = window_whole_periods(t, t_start, t_end, period)
     if m.sum() < 8:

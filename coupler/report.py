@@ -151,7 +151,10 @@ def _gauge_rows(gfile: Path, keep_history: bool) -> tuple[list[dict] | None, obj
                 da, dphi = gauge_errors(t, ds["eta"].values[:, g], ds["eta_target"].values[:, g],
                                         wave.omega, wave.period, t_start=t_arr)
                 row = {"x": x, "amplitude_error": da, "phase_error_deg": dphi}
-                if not np.isfinite(da) and t.size:   # say why the table shows '-'
+                if not t.size:
+                    row["note"] = (f"x = {x:.4g} m: no records (the run ended before {gfile.name}'s first "
+                                   "output: an SPH still waiting for the wave has written none)")
+                elif not np.isfinite(da):   # say why the table shows '-'
                     row["note"] = (f"no whole period of the developed wave at x = {x:.4g} m: it arrives at "
                                    f"t = {t_arr:.3g} s and the record ends at {t[-1]:.3g} s"
                                    if t_arr + wave.period > t[-1] + 1e-9 else
@@ -231,7 +234,8 @@ def _plot_gauges(dirs, out: Path, lines: list) -> None:
         f = d / "sph_gauges.nc" if _current(d / "sph_gauges.nc") else d / "gauges.nc"
         if _current(f):
             with _open(f) as ds:
-                series.append((d.name, ds.load()))
+                if ds.sizes["time"]:   # none: an SPH stopped while it waited for the wave
+                    series.append((d.name, ds.load()))
     if not series:
         return
     ng = max(s.sizes["gauge"] for _, s in series)
@@ -387,6 +391,8 @@ def _plot_mean_drift(d: Path, out: Path, lines: list, max_periods: int = 5) -> N
     raschii_wave = _wave_from_scene(scene)
     start, _ = developed_start(scene, raschii_wave, sph_gauges=True)
     _, times = _snapshots(f)
+    if not times.size:   # no snapshot: an SPH stopped while it waited for the wave
+        return
     T = raschii_wave.period
     n = min(max_periods, int(np.floor((times[-1] - start) / T + 1e-9)))
     if n < 1:

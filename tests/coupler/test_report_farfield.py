@@ -101,3 +101,25 @@ def test_report_of_a_coupled_run_adds_the_far_fields_own_gauges(tmp_path, capsys
     summary = json.loads((run / "summary.json").read_text())[0]
     assert [g["x"] for g in summary["farfield_gauges"]] == [11.0, 12.0]
     assert [g["x"] for g in summary["gauges"]] == [2.615, 5.23, 7.845]     # the SPH's, in the tank's frame
+
+
+def test_report_of_a_coupled_run_stopped_while_its_sph_waited(tmp_path, capsys, monkeypatch):
+    """Ctrl-C while the SPH waits for the wave leaves its files without a record. report
+    crashed on them (IndexError at the gauge fit, the gauge plot and the drift map, from
+    t[-1]); it now says why each SPH gauge has no error, and still draws the rest."""
+    import coupler.coupled
+
+    def interrupted_wait(scene, kin):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(coupler.coupled, "sph_start_time", interrupted_wait)
+    run = tmp_path / "waited"
+    assert main(["run", str(ROOT / "configs" / "coupled_stokes2.toml"), "--out", str(run), "--quiet",
+                 "--set", "run.duration=5.0"]) == 130
+    info = json.loads((run / "run_info.json").read_text())
+    assert info["status"] == "interrupted"
+    capsys.readouterr()
+    assert main(["report", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "no gauge error: x = 2.615 m: no records (the run ended before sph_gauges.nc's first output" in out
+    assert (run / "summary.json").exists()
