@@ -147,8 +147,10 @@ def common_checkpoint_time(directory: Path, roles: tuple[str, ...], report: bool
             what = _HOW.get(held, f"of {list(held)}")
             raise SceneError("--restart", str(directory), f"checkpoints of {list(roles)} for this run; the folder's "
                                                           f"checkpoints are {what}")
-        raise SceneError("--restart", str(directory), "a run folder with checkpoints; the run that wrote it needs "
-                                                      "run.checkpoint_interval (it has none)")
+        raise SceneError("--restart", str(directory), "a run folder with checkpoints; it has none: the run ran "
+                                                      "without run.checkpoint_interval or stopped before its first "
+                                                      "one (a coupled SPH that waits for the wave writes its first "
+                                                      "when it starts); run it again")
     common = sorted(set.intersection(*(set(found[r]) for r in roles)), key=float, reverse=True)
     if not common:
         raise SceneError("--restart", str(directory), f"checkpoints of {list(roles)} at a common time (the "

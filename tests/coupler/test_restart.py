@@ -51,7 +51,8 @@ def test_restart_without_checkpoints_is_a_clear_error(tmp_path, capsys):
     scene.write_text(SCENE)
     (tmp_path / "empty").mkdir()
     assert main(["run", str(scene), "--restart", str(tmp_path / "empty"), "--quiet"]) == 2
-    assert "checkpoint" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "it has none: the run ran without run.checkpoint_interval or stopped before its first one" in err
 
 
 def test_pruning_keeps_the_newest_checkpoints_by_time(tmp_path):
