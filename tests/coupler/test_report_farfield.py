@@ -106,10 +106,12 @@ def test_report_of_a_coupled_run_adds_the_far_fields_own_gauges(tmp_path, capsys
 def test_report_of_a_coupled_run_stopped_while_its_sph_waited(tmp_path, capsys, monkeypatch):
     """Ctrl-C while the SPH waits for the wave leaves its files without a record. report
     crashed on them (IndexError at the gauge fit, the gauge plot and the drift map, from
-    t[-1]); it now says why each SPH gauge has no error, and still draws the rest."""
+    t[-1]); it now says why each SPH gauge has no error, and still draws the rest. The stop
+    names the far field's time beside the SPH's, which stood at 0 (it said only t = 0)."""
     import coupler.coupled
 
     def interrupted_wait(scene, kin):
+        kin.source.frame(1.0)          # the far field has stepped to 1 s of the wait
         raise KeyboardInterrupt
 
     monkeypatch.setattr(coupler.coupled, "sph_start_time", interrupted_wait)
@@ -118,7 +120,9 @@ def test_report_of_a_coupled_run_stopped_while_its_sph_waited(tmp_path, capsys, 
                  "--set", "run.duration=5.0"]) == 130
     info = json.loads((run / "run_info.json").read_text())
     assert info["status"] == "interrupted"
-    capsys.readouterr()
+    # the SPH's clock stood at 0 while it waited; the far field's is named beside it
+    assert "; the far field had reached t = 1.0000 s; the SPH at t = 0.0000 s; outputs" in capsys.readouterr().err
+    assert info["stop_reason"].endswith("; the far field had reached t = 1.0000 s")
     assert main(["report", str(run)]) == 0
     out = capsys.readouterr().out
     assert "no gauge error: x = 2.615 m: no records (the run ended before sph_gauges.nc's first output" in out
