@@ -82,7 +82,13 @@ def target_wave(scene):
 class FarfieldWithOutputs:
     """A far-field model that fires its own writers as an in-process source steps it, up to
     ``stop_time``: Hermite interpolation asks for frames past the run's end, and the far
-    field's files still end at ``run.duration`` as the SPH's do."""
+    field's files still end at the last output time at or before ``run.duration``.
+
+    The source lands a step on each writer's next time (:meth:`next_output_time`), as the
+    time loop of a far-field rank does with its outputs, so that records fall on their
+    schedule (k x interval) where the exchange interval does not divide the output interval;
+    past ``stop_time`` the schedules move on without writing, so that the steps stay those
+    of an MPI far field, which writes on to its own later stop."""
 
     def __init__(self, model, writers, stop_time: float = math.inf):
         self.model = model
@@ -106,6 +112,15 @@ class FarfieldWithOutputs:
 
         if self.model.time <= self.stop_time + 1e-9 * max(self.stop_time, 1.0):
             fire_writers(self.writers, self.model)
+        else:
+            for sched, _ in self.writers:
+                if sched.due(self.model.time, self.model.iteration):
+                    sched.fired(self.model.time)
+
+    def next_output_time(self) -> float:
+        """The earliest next time of the writers' schedules (inf for those on iterations or
+        wall time)."""
+        return min((sched.next_time() for sched, _ in self.writers), default=math.inf)
 
     def time_step(self, dt):
         self.model.time_step(dt)

@@ -230,11 +230,17 @@ class InProcessSource(KinematicsSource):
         m, tol = self.model, 1e-9 * self.interval
         if t < m.time - tol:
             raise ValueError(f"requested t={t} is before the far-field model's time {m.time}")
+        next_output = getattr(m, "next_output_time", None)   # FarfieldWithOutputs
         while m.time < t - tol:
             # the step rule of the time loop's far-field driver (FarfieldDriver.advance):
             # a step of dt - 1e-15 here once made in-process frames differ from the MPI
-            # rank's by ~1e-7 m
-            m.time_step(step_toward(m.dt, t - m.time))
+            # rank's by ~1e-7 m. It lands on the outputs' times as that loop does.
+            limit = t - m.time
+            if next_output is not None:
+                tn = next_output()
+                if tn > m.time:
+                    limit = min(limit, tn - m.time)
+            m.time_step(step_toward(m.dt, limit))
         g = self.grid
         eta = np.asarray(m.eta_at(g.x), float)
         X, Z = g.nodes()

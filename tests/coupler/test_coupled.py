@@ -418,12 +418,17 @@ def test_report_writes_figures_and_table(inprocess_run, tmp_path, capsys):
 
 
 @pytest.mark.mpi
-def test_mpi_far_field_frames_equal_the_in_process_ones_exactly(tmp_path):
+@pytest.mark.parametrize("exchange", [None, 0.13])
+def test_mpi_far_field_frames_equal_the_in_process_ones_exactly(tmp_path, exchange):
     """The in-process source once stepped dt - 1e-15 where the MPI rank's time loop steps
     dt, which reset the far field's solver history: frames differed by 6e-13 m by 0.6 s
     (1e-7 m later in the 20 s main job, and the SPH gauges by 1 mm). Far field only here
-    (the wave reaches the inlet after 3 s)."""
+    (the wave reaches the inlet after 3 s). With exchanges every 0.13 s, which do not divide
+    the 0.05 s outputs, both land a step on each output: the in-process far field wrote at
+    the first exchange step past each output time until session 34 (0, 0.0867, 0.13, ...)."""
     sets = ["--set", "sph.dp=0.05", "--set", "run.duration=0.6", "--quiet"]
+    if exchange is not None:
+        sets += ["--set", f"coupling.exchange_interval={exchange}"]
     assert main(["run", str(SCENE), "--out", str(tmp_path / "in")] + sets) == 0
     r = run_mpi(["--out", str(tmp_path / "mpi"), "--set", "coupling.transport=mpi"] + sets)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -431,6 +436,7 @@ def test_mpi_far_field_frames_equal_the_in_process_ones_exactly(tmp_path):
             xr.open_dataset(tmp_path / "in" / "kinematics.nc", engine="h5netcdf") as b:
         n = b.time.size          # the MPI rank runs on for the frames the SPH side may ask beyond the end
         assert n >= 12
+        np.testing.assert_array_equal(b.time.values, np.round(np.arange(13) * 0.05, 12))
         np.testing.assert_array_equal(a.time.values[:n], b.time.values)
         for v in ("eta", "u", "w"):
             np.testing.assert_array_equal(a[v].values[:n], b[v].values, err_msg=v)
