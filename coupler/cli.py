@@ -480,6 +480,14 @@ def _run_mpi(scene, out, progress, args) -> int:
     if comm.Get_size() == 2:
         # every rank: mkdir with exist_ok; a third rank is refused by run_mpi
         create_output_folder(out, "--out" if args.restart is None else "--restart")
+        if comm.Get_rank() == 0:   # what is built and the advice, once, as a run in one process prints them
+            from coupler.build import advice, plan
+
+            if not args.quiet:
+                for line in plan(scene):
+                    print(f"builds: {line}", file=sys.stderr)
+            for line in advice(scene):
+                print(f"wavecouple: advice: {line}", file=sys.stderr)
     return run_mpi(scene, out, progress, comm, restart=args.restart)
 
 

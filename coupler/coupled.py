@@ -373,6 +373,12 @@ def start_on_arrival(scene, kin) -> float:
     that threshold; starting there saves the steps of the wave's travel to the inlet."""
     threshold = arrival_threshold(scene) * 0.5 * scene.wave.height
     t = kin.first_arrival(threshold, scene.run.duration)
+    if math.isinf(t):   # never within the run: a far field in this process still runs to its last
+        step_to = getattr(kin.source, "step_to", None)   # output (k x interval, as its schedule has it)
+        if step_to is not None:
+            step = scene.run.output_interval
+            step_to(math.floor(scene.run.duration / step + 1e-9) * step)
+        return float(scene.run.duration)
     step = scene.run.output_interval
     rounded = math.floor(t / step + 1e-9) * step
     oldest = kin.buffer.oldest

@@ -424,10 +424,12 @@ class InletKinematics:
     def first_arrival(self, threshold: float, t_max: float) -> float:
         """Scan the source's frames from the first not yet buffered and return the time of
         the last frame before the one where |eta| at some column first reaches
-        ``threshold`` [m] (the source's first frame if that one already does), or the
-        last frame time not after ``t_max`` if none does. Scanned frames stay in the
-        buffer, so a source that cannot go back (a far field stepped in process, frames
-        received over MPI) is read once."""
+        ``threshold`` [m] (the source's first frame if that one already does), or inf if
+        none up to ``t_max`` does. (It returned the last frame time not after ``t_max``,
+        which a ``t_max`` off the frames' grid put before it: a run of 2.03 s with frames
+        every 0.05 s "started" its SPH at 2.0 s, the wave nowhere near.) Scanned frames stay
+        in the buffer, so a source that cannot go back (a far field stepped in process,
+        frames received over MPI) is read once."""
         src = self.source
         newest = self.buffer.newest
         n = 0 if newest is None else round(src.index_of(newest)) + 1
@@ -438,7 +440,7 @@ class InletKinematics:
             if float(np.max(np.abs(f.eta))) >= threshold:
                 return src.time_of(max(n - 1, 0))
             n += 1
-        return src.time_of(max(n_end, 0))
+        return math.inf
 
     def frame_at(self, t: float) -> InterfaceFrame:
         """Filled frame interpolated to time t (cached for repeated calls at one t)."""

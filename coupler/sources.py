@@ -226,21 +226,26 @@ class InProcessSource(KinematicsSource):
         super().__init__(grid, model.dt if interval is None else interval, float(model.time))
         self.model = model
 
-    def frame(self, t: float) -> InterfaceFrame:
+    def step_to(self, t: float) -> None:
+        """Step the model to time t with the step rule of the time loop's far-field driver
+        (FarfieldDriver.advance: a step of dt - 1e-15 here once made in-process frames
+        differ from the MPI rank's by ~1e-7 m), landing on the outputs' times as that loop
+        does where the model has writers (FarfieldWithOutputs.next_output_time)."""
         m, tol = self.model, 1e-9 * self.interval
         if t < m.time - tol:
             raise ValueError(f"requested t={t} is before the far-field model's time {m.time}")
-        next_output = getattr(m, "next_output_time", None)   # FarfieldWithOutputs
+        next_output = getattr(m, "next_output_time", None)
         while m.time < t - tol:
-            # the step rule of the time loop's far-field driver (FarfieldDriver.advance):
-            # a step of dt - 1e-15 here once made in-process frames differ from the MPI
-            # rank's by ~1e-7 m. It lands on the outputs' times as that loop does.
             limit = t - m.time
             if next_output is not None:
                 tn = next_output()
                 if tn > m.time:
                     limit = min(limit, tn - m.time)
             m.time_step(step_toward(m.dt, limit))
+
+    def frame(self, t: float) -> InterfaceFrame:
+        m = self.model
+        self.step_to(t)
         g = self.grid
         eta = np.asarray(m.eta_at(g.x), float)
         X, Z = g.nodes()

@@ -49,7 +49,8 @@ def test_first_arrival_at_the_first_frame_and_never():
     kin = InletKinematics(RisingSurface(0.002, 0.05))
     assert kin.first_arrival(0.0, t_max=10.0) == 0.0
     kin = InletKinematics(RisingSurface(0.002, 0.05))
-    assert kin.first_arrival(1.0, t_max=2.02) == pytest.approx(2.0)   # last frame not after t_max
+    assert kin.first_arrival(1.0, t_max=2.02) == math.inf   # never: not the last frame before t_max (2.0)
+    assert kin.buffer.newest == pytest.approx(2.0)          # every frame up to t_max scanned and kept
 
 
 @pytest.mark.parametrize("mode", ["linear", "hermite"])

@@ -116,13 +116,16 @@ def test_sph_waits_for_the_far_field_wave(tmp_path):
     np.testing.assert_allclose(gauges(tmp_path / "wait_mpi"), gauges(out), rtol=0, atol=1e-12)
 
 
-def test_sph_that_the_wave_never_reaches_does_not_run_and_says_so(tmp_path, capsys):
-    """Linear theory has the wave at the inlet by 3.4 s, but 99 % of H/2 is not reached by 4 s."""
+@pytest.mark.parametrize("duration, threshold", [(4.0, 0.99), (2.03, 0.01)])
+def test_sph_that_the_wave_never_reaches_does_not_run_and_says_so(tmp_path, capsys, duration, threshold):
+    """Linear theory has the wave at the inlet by 3.4 s, but 99 % of H/2 is not reached by 4 s;
+    1 % is not reached by 2.03 s, a run's end between two frames (0.05 s apart), where the
+    SPH "started" at the frame before it, 2.0 s, until session 34."""
     out = tmp_path / "never"
-    assert main(["run", str(SCENE), "--out", str(out), "--set", "sph.dp=0.05", "--set", "run.duration=4.0",
-                 "--set", "coupling.arrival_threshold=0.99", "--quiet"]) == 0
+    assert main(["run", str(SCENE), "--out", str(out), "--set", "sph.dp=0.05", "--set", f"run.duration={duration}",
+                 "--set", f"coupling.arrival_threshold={threshold}", "--quiet"]) == 0
     err = capsys.readouterr().err
-    assert "did not reach the SPH inlet by t = 4 s" in err and "SPH starts at" not in err
+    assert f"did not reach the SPH inlet by t = {duration:g} s" in err and "SPH starts at" not in err
     info = json.loads((out / "run_info.json").read_text())
     assert info["steps"] == 0 and info["sph_start_s"] is None
     assert not (out / "drift.nc").exists() and (out / "farfield.nc").exists()
@@ -432,6 +435,9 @@ def test_mpi_far_field_frames_equal_the_in_process_ones_exactly(tmp_path, exchan
     assert main(["run", str(SCENE), "--out", str(tmp_path / "in")] + sets) == 0
     r = run_mpi(["--out", str(tmp_path / "mpi"), "--set", "coupling.transport=mpi"] + sets)
     assert r.returncode == 0, r.stderr[-3000:]
+    # the advice a run in one process prints, once (rank 0), --quiet or not (none before session 34)
+    assert r.stderr.count("wavecouple: advice: coupling.inlet_x = 13 m") == 1, r.stderr[-3000:]
+    assert "so the SPH will not run" in r.stderr and "builds:" not in r.stderr
     with xr.open_dataset(tmp_path / "mpi" / "kinematics.nc", engine="h5netcdf") as a, \
             xr.open_dataset(tmp_path / "in" / "kinematics.nc", engine="h5netcdf") as b:
         n = b.time.size          # the MPI rank runs on for the frames the SPH side may ask beyond the end
