@@ -699,3 +699,24 @@ def test_check_measure_warns_of_a_busy_machine_as_the_run_would(monkeypatch, cap
     assert any(line.startswith("advice: ") and "run.threads=" in line for line in out.splitlines()), out
     assert main(["check", str(scene)]) == 0                       # without --measure: no sampling
     assert "run.threads=" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("sets, divides", [([], "run.output_interval"),
+                                           (["coupling.exchange_interval=0.13"], "coupling.exchange_interval")])
+def test_check_names_the_interval_the_far_field_step_divides(capsys, sets, divides):
+    """Beside SPH with coupling.exchange_interval set, farfield_step shortens dt to divide that
+    interval, not run.output_interval (check said output_interval either way)."""
+    from coupler.schedules import farfield_step
+    from coupler.scene import load_scene
+
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "coupled_stokes2.toml")
+    args = ["check", scene]
+    for kv in sets:
+        args += ["--set", kv]
+    assert main(args) == 0
+    line = [ln for ln in capsys.readouterr().out.splitlines() if ln.strip().startswith("dt = ")][0]
+    assert line.endswith(f"dividing {divides})"), line
+    interval = 0.13 if sets else 0.05
+    dt = farfield_step(load_scene(scene, sets), 0.06)      # the Courant step here is about 0.06 s
+    assert float(line.split("=")[1].split()[0]) == pytest.approx(dt, rel=1e-5)
+    assert abs(interval / dt - round(interval / dt)) < 1e-9
