@@ -146,6 +146,14 @@ def interruption(exc: BaseException | None) -> tuple[int, str] | None:
 STOP_ERRORS = frozenset({"InstabilityError", "GuardError", "CouplingError", "DiskFullError"})
 
 
+def peer_interrupted(exc: BaseException | None) -> bool:
+    """True for the error an MPI rank raises when its peer reported an interrupt (Ctrl-C or
+    SIGTERM sent to that rank alone): a ``CouplingError`` from the peer carrying the
+    interrupt's exit code."""
+    return (type(exc).__name__ == "CouplingError" and getattr(exc, "from_peer", False)
+            and getattr(exc, "code", None) in (EXIT_INTERRUPTED, EXIT_TERMINATED))
+
+
 def stopped(exc: BaseException) -> bool:
     """True when ``exc`` is (a subclass of) one of :data:`STOP_ERRORS`."""
     return any(cls.__name__ in STOP_ERRORS for cls in type(exc).__mro__)

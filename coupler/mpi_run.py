@@ -19,7 +19,7 @@ from pathlib import Path
 
 from coupler import run_status
 from coupler.coupled import exchange_interval, interface_grid_for
-from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_STOPPED, interruption, raise_if_signalled, stopped
+from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_STOPPED, interruption, peer_interrupted, raise_if_signalled, stopped
 from coupler.interface import InterfaceFrame
 from coupler.schema import SceneError
 from coupler.sources import InProcessSource, ReceivedSource
@@ -52,6 +52,10 @@ def _tell_peer(link, exc: BaseException) -> None:
     """Send the other rank this rank's failure (the exit code 2 of a refused scene), unless
     the failure is the other rank's own report."""
     if isinstance(exc, CouplingError) and exc.from_peer:
+        return
+    stop = interruption(exc)
+    if stop is not None:   # the peer stops as interrupted too, with this code, adding no failed state
+        link.send_error(stop[1], code=stop[0])
         return
     if isinstance(exc, SceneError):
         link.send_error(str(exc), code=EXIT_BAD_INPUT)
@@ -210,7 +214,7 @@ def run_mpi(scene, out: Path, progress: bool, comm, restart: str | None = None) 
         print(f"{prefix} ({role}): {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except CouplingError as exc:
-        mark("stopped", f"coupled job stopped: {exc}")
+        mark("interrupted" if peer_interrupted(exc) else "stopped", f"coupled job stopped: {exc}")
         print(f"{prefix} ({role}): coupled job stopped: {exc}{at(' (this rank at t = {:.4f} s)')}", file=sys.stderr)
         return exc.code or EXIT_STOPPED
     except (KeyboardInterrupt, Exception) as exc:

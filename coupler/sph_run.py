@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from coupler import run_status
-from coupler.exit_codes import interrupted
+from coupler.exit_codes import interrupted, peer_interrupted
 from coupler.output import H5PartWriter, TimeSeriesFile
 from coupler.output.conventions import SPH_GAUGES, TRACKS
 from coupler.schedules import TimeInterval
@@ -131,7 +131,7 @@ def sph_outputs(driver: SPHDriver, scene, out: Path, target=None):
         time yet, for the post-mortem; sph_gauges.nc is not sampled from it (a neighbour search over
         non-finite particles). An interrupt adds nothing: it may have landed mid-step, and
         the files then all end on the last output time."""
-        if interrupted(exc):
+        if interrupted(exc) or peer_interrupted(exc):   # it may have landed mid-step
             return
         failed = [(snap_schedule, lambda t: write_snapshot(snaps, m, t)), (diag_schedule, lambda t: write_diag(mm, t))]
         if track_writer is not None:

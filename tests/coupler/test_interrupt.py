@@ -106,6 +106,51 @@ def test_ctrl_c_to_mpiexec_stops_both_ranks_with_readable_outputs(tmp_path):
             assert ds.sizes["time"] >= 1
 
 
+@pytest.mark.mpi
+def test_sigterm_to_the_far_field_rank_alone_interrupts_the_sph_rank_cleanly(tmp_path):
+    """SIGTERM to the far-field rank only: the SPH rank hears of it from its peer and stops as
+    interrupted, adding no failed-state record (it wrote one at its stop time, off the output
+    grid, and marked the run 'stopped', until session 34)."""
+    import numpy as np
+
+    out = tmp_path / "mpi"
+    bin_ = Path(sys.executable).parent
+    cmd = [str(bin_ / "mpiexec"), "-n", "2", str(bin_ / "wavecouple"), "run",
+           str(ROOT / "configs" / "coupled_stokes2.toml"), "--out", str(out), "--quiet",
+           "--set", "coupling.transport=mpi", "--set", "sph.dp=0.05", "--set", "coupling.window=2",
+           "--set", "coupling.arrival_threshold=0", "--set", "run.duration=200"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        while not (out / "sph_gauges.nc").exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        time.sleep(3.0)
+        pids = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
+        farfield = None
+        for pid in (int(x) for x in pids if int(x) != proc.pid):
+            try:
+                env = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if b"PMI_RANK=0" in env and b"wavecouple" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                farfield = pid
+        assert farfield is not None, pids
+        import os
+
+        os.kill(farfield, signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "(farfield): terminated (SIGTERM)" in err, err
+    assert "(sph): coupled job stopped: rank 0 (farfield) failed: terminated (SIGTERM)" in err, err
+    info = json.loads((out / "run_info.json").read_text())
+    assert info["status"] == "interrupted", info
+    with xr.open_dataset(out / "sph_diagnostics.nc", engine="h5netcdf") as ds:
+        t = ds["time"].values
+    assert t.size >= 2 and np.allclose(t / 0.05, np.round(t / 0.05), atol=1e-9), t[-3:]
+
+
 def test_stop_errors_name_the_real_classes():
     """The CLI recognises stops by class name (no numba import); a renamed class must fail here."""
     from coupler.exit_codes import STOP_ERRORS, stopped
