@@ -438,8 +438,10 @@ def _validate_scene(s: Scene) -> None:
         if c.ramp_periods > 0 and c.sph_start is None:
             raise SceneError("coupling.ramp_periods", c.ramp_periods,
                              "0 unless coupling.sph_start is set (the ramp starts there)")
-        if c.sph_start is not None and not c.sph_start < s.run.duration:
-            raise SceneError("coupling.sph_start", c.sph_start, f"< run.duration = {s.run.duration:g} s")
+        # the time loop takes a time within 1e-9 max(duration, 1) s of the end as the end
+        if c.sph_start is not None and not c.sph_start < s.run.duration - 1e-9 * max(s.run.duration, 1.0):
+            raise SceneError("coupling.sph_start", c.sph_start, f"< run.duration = {s.run.duration:g} s "
+                             f"(by more than {1e-9 * max(s.run.duration, 1.0):.3g} s)")
         if c.sph_start is not None and s.farfield is None and c.transport != "file":
             raise SceneError("coupling.sph_start", c.sph_start,
                              "unset with an analytic source (it ramps from t = 0: sph.ramp_periods)")

@@ -80,6 +80,8 @@ def _sets(pairs):
     (["coupling.ramp_periods=2"], "coupling.ramp_periods"),
     (["coupling.sph_start=25", "coupling.ramp_periods=2"], "coupling.sph_start"),
     (["coupling.sph_start=-1"], "coupling.sph_start"),
+    # within the loop's 1e-9 s of the end: it passed the check, and the run took it as the end
+    (["run.duration=0.3", "coupling.sph_start=0.2999999999"], "coupling.sph_start"),
 ])
 def test_bad_start_or_ramp_is_refused_before_any_work(pairs, key, tmp_path, capsys):
     out = tmp_path / "bad"
