@@ -377,7 +377,7 @@ def schedule_advice(scene) -> list[str]:
         if problem:
             lines.append(problem)
     ff = scene.farfield
-    if ff is not None and ff.dt is not None:
+    if ff is not None and ff.dt is not None and scene.sph is None:   # beside SPH a step lands on each output
         interval = run.output_interval
         ratio = interval / ff.dt
         if ratio < 1 - 1e-9:

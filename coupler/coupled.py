@@ -373,11 +373,13 @@ def start_on_arrival(scene, kin) -> float:
     that threshold; starting there saves the steps of the wave's travel to the inlet."""
     threshold = arrival_threshold(scene) * 0.5 * scene.wave.height
     t = kin.first_arrival(threshold, scene.run.duration)
-    if math.isinf(t):   # never within the run: a far field in this process still runs to its last
-        step_to = getattr(kin.source, "step_to", None)   # output (k x interval, as its schedule has it)
-        if step_to is not None:
-            step = scene.run.output_interval
-            step_to(math.floor(scene.run.duration / step + 1e-9) * step)
+    if math.isinf(t):   # never within the run: a far field in this process still runs to each of its
+        # writers' last time at or before the end (k x interval, as their schedules have it)
+        step_to = getattr(kin.source, "step_to", None)
+        next_output = getattr(getattr(kin.source, "model", None), "next_output_time", None)
+        end = scene.run.duration + 1e-9 * max(scene.run.duration, 1.0)
+        while step_to is not None and next_output is not None and kin.source.model.time < next_output() <= end:
+            step_to(next_output())
         return float(scene.run.duration)
     step = scene.run.output_interval
     rounded = math.floor(t / step + 1e-9) * step

@@ -236,7 +236,9 @@ class InProcessSource(KinematicsSource):
             raise ValueError(f"requested t={t} is before the far-field model's time {m.time}")
         next_output = getattr(m, "next_output_time", None)
         while m.time < t - tol:
-            limit = t - m.time
+            # and on every frame time on the way, as an MPI rank's frame schedule lands on
+            # them (a first frame asked for at a late SPH start steps there from t0)
+            limit = min(t, self.time_of(math.floor(self.index_of(m.time) + 1e-9) + 1)) - m.time
             if next_output is not None:
                 tn = next_output()
                 if tn > m.time:

@@ -462,6 +462,16 @@ def test_check_advises_on_output_intervals_the_run_cannot_keep(capsys, sets, fra
     _advises("farfield_stokes2.toml", sets, fragment, capsys)
 
 
+@pytest.mark.parametrize("dt", [0.03, 0.25])
+def test_no_off_grid_output_advice_for_a_fixed_step_beside_sph(capsys, dt):
+    """Beside SPH (in one process as over MPI) the far field shortens a fixed step to land on
+    each output time, so the standalone run's advice about late records does not apply."""
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "coupled_stokes2.toml")
+    assert main(["check", scene, "--set", f"farfield.dt={dt}"]) == 0
+    out = capsys.readouterr().out
+    assert f"farfield.dt = {dt:g} s" not in out, out
+
+
 def test_check_advises_on_a_sound_speed_too_low_for_weak_compressibility(capsys):
     # measured: still_water at dp 0.1 with coefsound 1 stops at its first step (56 of 200 excluded)
     _advises("still_water.toml", ["sph.coefsound=1.0"], "sph.coefsound = 1: c0 = 1 sqrt(g h)", capsys)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import signal
@@ -123,9 +124,15 @@ def test_sph_that_the_wave_never_reaches_does_not_run_and_says_so(tmp_path, caps
     SPH "started" at the frame before it, 2.0 s, until session 34."""
     out = tmp_path / "never"
     assert main(["run", str(SCENE), "--out", str(out), "--set", "sph.dp=0.05", "--set", f"run.duration={duration}",
-                 "--set", f"coupling.arrival_threshold={threshold}", "--quiet"]) == 0
+                 "--set", f"coupling.arrival_threshold={threshold}", "--set", "kinematics.interval=0.07",
+                 "--quiet"]) == 0
     err = capsys.readouterr().err
     assert f"did not reach the SPH inlet by t = {duration:g} s" in err and "SPH starts at" not in err
+    # the far field still ran to each file's last output time at or before the end (2.03 s is
+    # 29 x 0.07: kinematics.nc ended at 1.96 s, a review found)
+    for name, interval in (("farfield.nc", 0.05), ("kinematics.nc", 0.07)):
+        with xr.open_dataset(out / name, engine="h5netcdf") as ds:
+            assert float(ds.time[-1]) == pytest.approx(math.floor(duration / interval + 1e-9) * interval), name
     info = json.loads((out / "run_info.json").read_text())
     assert info["steps"] == 0 and info["sph_start_s"] is None
     assert not (out / "drift.nc").exists() and (out / "farfield.nc").exists()
@@ -421,23 +428,30 @@ def test_report_writes_figures_and_table(inprocess_run, tmp_path, capsys):
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("exchange", [None, 0.13])
-def test_mpi_far_field_frames_equal_the_in_process_ones_exactly(tmp_path, exchange):
+@pytest.mark.parametrize("exchange, sph_start", [(None, None), (0.13, None), (0.13, 0.5)])
+def test_mpi_far_field_frames_equal_the_in_process_ones_exactly(tmp_path, exchange, sph_start):
     """The in-process source once stepped dt - 1e-15 where the MPI rank's time loop steps
     dt, which reset the far field's solver history: frames differed by 6e-13 m by 0.6 s
     (1e-7 m later in the 20 s main job, and the SPH gauges by 1 mm). Far field only here
     (the wave reaches the inlet after 3 s). With exchanges every 0.13 s, which do not divide
     the 0.05 s outputs, both land a step on each output: the in-process far field wrote at
-    the first exchange step past each output time until session 34 (0, 0.0867, 0.13, ...)."""
+    the first exchange step past each output time until session 34 (0, 0.0867, 0.13, ...).
+    With the SPH started at 0.5 s the in-process far field steps to its first frame in one
+    call and must land on the frame times on the way too (a review of that change found
+    1.7e-4 m there)."""
     sets = ["--set", "sph.dp=0.05", "--set", "run.duration=0.6", "--quiet"]
     if exchange is not None:
         sets += ["--set", f"coupling.exchange_interval={exchange}"]
+    if sph_start is not None:
+        sets += ["--set", f"coupling.sph_start={sph_start}"]
     assert main(["run", str(SCENE), "--out", str(tmp_path / "in")] + sets) == 0
     r = run_mpi(["--out", str(tmp_path / "mpi"), "--set", "coupling.transport=mpi"] + sets)
     assert r.returncode == 0, r.stderr[-3000:]
     # the advice a run in one process prints, once (rank 0), --quiet or not (none before session 34)
-    assert r.stderr.count("wavecouple: advice: coupling.inlet_x = 13 m") == 1, r.stderr[-3000:]
-    assert "so the SPH will not run" in r.stderr and "builds:" not in r.stderr
+    if sph_start is None:
+        assert r.stderr.count("wavecouple: advice: coupling.inlet_x = 13 m") == 1, r.stderr[-3000:]
+        assert "so the SPH will not run" in r.stderr
+    assert "builds:" not in r.stderr
     with xr.open_dataset(tmp_path / "mpi" / "kinematics.nc", engine="h5netcdf") as a, \
             xr.open_dataset(tmp_path / "in" / "kinematics.nc", engine="h5netcdf") as b:
         n = b.time.size          # the MPI rank runs on for the frames the SPH side may ask beyond the end
