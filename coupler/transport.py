@@ -107,7 +107,9 @@ class Peer:
             buf = bytearray(n)
             self.comm.Recv([buf, MPI.BYTE], source=self.peer, tag=TAG_ERROR)
             info = json.loads(buf.decode())
-            raise CouplingError(f"rank {info['rank']} ({info['role']}) failed: {info['error']}", info.get("code"),
+            # an interrupt the peer reports (its exit code 130 or 143) is no failure
+            how = "was" if info.get("code") in (130, 143) else "failed:"
+            raise CouplingError(f"rank {info['rank']} ({info['role']}) {how} {info['error']}", info.get("code"),
                                 from_peer=True)
 
     def send_error(self, message: str, code: int | None = None) -> None:

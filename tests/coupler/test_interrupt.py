@@ -143,7 +143,7 @@ def test_sigterm_to_the_far_field_rank_alone_interrupts_the_sph_rank_cleanly(tmp
         if proc.poll() is None:
             proc.kill()
     assert "(farfield): terminated (SIGTERM)" in err, err
-    assert "(sph): coupled job stopped: rank 0 (farfield) failed: terminated (SIGTERM)" in err, err
+    assert "(sph): coupled job stopped: rank 0 (farfield) was terminated (SIGTERM)" in err, err
     info = json.loads((out / "run_info.json").read_text())
     assert info["status"] == "interrupted", info
     with xr.open_dataset(out / "sph_diagnostics.nc", engine="h5netcdf") as ds:
