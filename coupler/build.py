@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from coupler.schedules import farfield_step_interval
+
 
 def builds_farfield(scene) -> bool:
     """Whether a run of the scene builds its far field: a ``[farfield]`` alone, or one that feeds
@@ -97,13 +99,7 @@ def resolved_by_rule(scene, farfield_dt: float | None = None) -> dict[str, dict[
         if ff.length is None:
             sec["length"] = (lay["length"], lay["sized_by"])
         if ff.dt is None and farfield_dt is not None:
-            divides = "run.output_interval"   # what farfield_step shortened it to divide
-            if scene.sph is None and scene.kinematics is not None and scene.kinematics.interval is not None \
-                    and scene.kinematics.interval < scene.run.output_interval:
-                divides = "kinematics.interval"
-            elif scene.sph is not None and c is not None and c.exchange_interval is not None:
-                divides = "coupling.exchange_interval"
-            sec["dt"] = (farfield_dt, f"farfield.courant {ff.courant:g}, dividing {divides}")
+            sec["dt"] = (farfield_dt, f"farfield.courant {ff.courant:g}, dividing {farfield_step_interval(scene)[1]}")
     if sph is not None:
         sec = out.setdefault("sph", {})
         if sph.inlet != "none" and sph.buffer_width is None:

@@ -546,13 +546,14 @@ def _run_scene(scene, out, progress, restart: str | None = None, quiet: bool = F
         stop = interruption(exc)
         if stop is not None:
             code, what = stop
-            ff = getattr(sim, "farfield_time", None)
-            if ff is not None and abs(ff() - sim.model.time) > 1e-9:   # an SPH that waited: its clock is 0
-                what = f"{what}; the far field had reached t = {ff():.4f} s"
+            at = f" at t = {sim.model.time:.4f} s"
+            t_ff = sim.farfield_time() if hasattr(sim, "farfield_time") else None
+            if t_ff is not None:   # beside an in-process far field, whose clock runs on while the SPH waits
+                at = f"; the SPH at t = {sim.model.time:.4f} s"
+                if abs(t_ff - sim.model.time) > 1e-9:
+                    what = f"{what}; the far field had reached t = {t_ff:.4f} s"
             run_status.end(out, "interrupted", sim.model.time, what)
-            return _fail(f"{what}; the SPH at t = {sim.model.time:.4f} s; outputs so far are in {out}"
-                         if ff is not None else f"{what} at t = {sim.model.time:.4f} s; outputs so far are in {out}",
-                         code)
+            return _fail(f"{what}{at}; outputs so far are in {out}", code)
         if stopped(exc):
             run_status.end(out, "stopped", sim.model.time, str(exc))
             return _fail(f"run stopped: {exc}; outputs so far are in {out}", EXIT_STOPPED)

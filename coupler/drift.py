@@ -91,7 +91,7 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
         n_keep = on_grid[-1] + 1 if on_grid.size else 0
         steps, times = steps[:n_keep], times[:n_keep]
     if len(steps) < 2:   # no window of a whole period: every bin NaN, no particle counted
-        return _unmeasured(wave, water_depth, n_bins, float(times[-1]) if len(times) else float("nan"))
+        return _unmeasured(wave, water_depth, n_bins)
     t2 = times[-1]
     cg = group_velocity(wave)
     with h5py.File(h5part, "r") as f:
@@ -130,7 +130,7 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     # snapshot (snapshot interval not dividing T) is left out rather than biased
     on_time = np.abs(t_at - t1) <= ON_TIME_TOLERANCE * T + 1e-9
     valid = ok & alive & np.isfinite(vel) & on_time
-    edges, _, out = _bins(wave, water_depth, n_bins)
+    edges, out = _bins(wave, water_depth, n_bins)
     out["t2"] = float(t2)
     for name, region in (("buffer", xi < x0), ("fluid", xi >= x0), ("buffer_resident", (xi < x0) & resident)):
         sel = valid & region
@@ -143,18 +143,19 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
     return out
 
 
-def _bins(wave, water_depth: float, n_bins: int) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Depth-bin edges, their centres and the analytic profile there."""
+def _bins(wave, water_depth: float, n_bins: int) -> tuple[np.ndarray, dict]:
+    """Depth-bin edges, and the bins' centres with the analytic profile there."""
     edges = np.linspace(-water_depth, 0.0, n_bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
     u_sd = wave.stokes_drift(centres)
-    return edges, centres, {"depth_bin": centres, "stokes_drift": u_sd,
-                            "drift_analytic": u_sd + float(getattr(wave, "current", 0.0))}
+    return edges, {"depth_bin": centres, "stokes_drift": u_sd,
+                   "drift_analytic": u_sd + float(getattr(wave, "current", 0.0))}
 
 
-def _unmeasured(wave, water_depth: float, n_bins: int, t2: float) -> dict:
-    """The result of a record too short to hold a whole period after any particle's t1."""
-    out = _bins(wave, water_depth, n_bins)[2] | {"t2": t2}
+def _unmeasured(wave, water_depth: float, n_bins: int) -> dict:
+    """The result of a record too short to hold a whole period after any particle's t1:
+    nothing measured, so no t2 either (NaN)."""
+    out = _bins(wave, water_depth, n_bins)[1] | {"t2": float("nan")}
     for name in ("buffer", "fluid", "buffer_resident"):
         out[f"drift_{name}"] = np.full(n_bins, np.nan)
         out[f"count_{name}"] = np.zeros(n_bins, dtype=np.int64)

@@ -17,6 +17,8 @@ EXIT_BAD_INPUT = 2
 EXIT_STOPPED = 3
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
+#: the exit codes of an interrupted run (Ctrl-C, SIGTERM)
+INTERRUPT_CODES = (EXIT_INTERRUPTED, EXIT_TERMINATED)
 
 
 class Terminated(KeyboardInterrupt):
@@ -151,7 +153,7 @@ def peer_interrupted(exc: BaseException | None) -> bool:
     SIGTERM sent to that rank alone): a ``CouplingError`` from the peer carrying the
     interrupt's exit code."""
     return (type(exc).__name__ == "CouplingError" and getattr(exc, "from_peer", False)
-            and getattr(exc, "code", None) in (EXIT_INTERRUPTED, EXIT_TERMINATED))
+            and getattr(exc, "code", None) in INTERRUPT_CODES)
 
 
 def stopped(exc: BaseException) -> bool:

@@ -37,13 +37,20 @@ def farfield_step(scene, dt: float) -> float:
     step. `wavecouple check` and the run both call this."""
     if scene.farfield.dt is not None:
         return float(scene.farfield.dt)
-    interval = scene.run.output_interval
+    return aligned_dt(dt, farfield_step_interval(scene)[0])
+
+
+def farfield_step_interval(scene) -> tuple[float, str]:
+    """The interval a Courant far-field step is shortened to divide (:func:`farfield_step`),
+    and the key that sets it."""
+    interval, key = scene.run.output_interval, "run.output_interval"
     if scene.sph is None:
-        if scene.kinematics is not None and scene.kinematics.interval is not None:
-            interval = min(interval, scene.kinematics.interval)
+        k = scene.kinematics
+        if k is not None and k.interval is not None and k.interval < interval:
+            interval, key = k.interval, "kinematics.interval"
     elif scene.coupling is not None and scene.coupling.exchange_interval is not None:
-        interval = scene.coupling.exchange_interval
-    return aligned_dt(dt, interval)
+        interval, key = scene.coupling.exchange_interval, "coupling.exchange_interval"
+    return interval, key
 
 
 @dataclass

@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coupler.exit_codes import INTERRUPT_CODES
+
 TAG_HANDSHAKE = 11
 TAG_FRAME = 12
 TAG_ACK = 13
@@ -107,8 +109,7 @@ class Peer:
             buf = bytearray(n)
             self.comm.Recv([buf, MPI.BYTE], source=self.peer, tag=TAG_ERROR)
             info = json.loads(buf.decode())
-            # an interrupt the peer reports (its exit code 130 or 143) is no failure
-            how = "was" if info.get("code") in (130, 143) else "failed:"
+            how = "was" if info.get("code") in INTERRUPT_CODES else "failed:"   # an interrupt is no failure
             raise CouplingError(f"rank {info['rank']} ({info['role']}) {how} {info['error']}", info.get("code"),
                                 from_peer=True)
 
