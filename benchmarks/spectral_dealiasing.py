@@ -100,6 +100,8 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--periods", type=int, default=20)
     args = ap.parse_args(argv)
+    if args.periods < 1:
+        ap.error(f"--periods = {args.periods} is not allowed: a whole number of periods >= 1")
     rows = [run_case(name, cr, args.periods) for name in TRUNCATIONS for cr in (0.5, 0.125)]
     print_table(rows, [("truncation", "{}"), ("courant_8ppw", "{:g}"), ("first_period_pct", "{:.2f}"),
                        ("last_period_pct", "{:.2f}"), ("max_pct", "{:.2f}"), ("max_at_8_nodes_pct", "{:.2f}"),

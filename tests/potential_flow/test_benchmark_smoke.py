@@ -91,3 +91,9 @@ def test_dealiasing_benchmark_truncation_and_interpolant():
     np.testing.assert_allclose(mod.truncate(full, 4, True), f(x, 3) + np.cos(4 * k * x), atol=1e-13)
     xs = np.linspace(0.03, 1.97, 17)
     np.testing.assert_allclose(mod.series_at(f(x, 4), xs, L), f(xs, 4), atol=1e-12)
+
+
+def test_dealiasing_benchmark_refuses_no_periods(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        _dealiasing_module().main(["--periods", "0"])
+    assert exit_.value.code == 2 and "--periods = 0 is not allowed" in capsys.readouterr().err
