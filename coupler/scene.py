@@ -110,10 +110,10 @@ class BathymetrySection(Section):
 @dataclass(frozen=True)
 class RunSection(Section):
     duration: float = option(20.0, gt=0.0, le=1e6, units="s", doc="simulated time")
-    output_interval: float = option(0.1, gt=0.0, le=1e6, units="s", doc="interval between output frames")
+    output_interval: float = option(0.1, ge=1e-6, le=1e6, units="s", doc="interval between output frames")
     progress: bool = option(True, doc="progress bar on stderr (also --quiet)")
     threads: int = option(0, ge=0, doc="numba threads (0 = all cores)")
-    checkpoint_interval: float | None = option(None, gt=0.0, le=1e6, units="s",
+    checkpoint_interval: float | None = option(None, ge=1e-6, le=1e6, units="s",
                                                doc="write a restart checkpoint every ... (absent: off)")
 
 
@@ -129,7 +129,7 @@ class KinematicsSection(Section):
     z: tuple[float, ...] = option((), units="m", doc="levels (above still water) written to kinematics.nc "
                                                      "(empty: the interface levels with [sph], else "
                                                      "coupling.interface_levels from the bed to 1.5 H)")
-    interval: float | None = option(None, gt=0.0, units="s",
+    interval: float | None = option(None, ge=1e-6, units="s",
                                     doc="interval between kinematics frames (default run.output_interval)")
 
 
@@ -141,7 +141,7 @@ class CouplingSection(Section):
     inlet_x: float | None = option(None, le=1e5, units="m",
                                    doc="far-field x of the SPH inlet interface x0 (default: 1 L after the "
                                        "generation zone; 0 with a file source and no [farfield])")
-    exchange_interval: float | None = option(None, gt=0.0, units="s",
+    exchange_interval: float | None = option(None, ge=1e-6, units="s",
                                              doc="interval between interface frames (default: far-field dt)")
     interface_dx: float | None = option(None, gt=0.0, units="m", doc="interface column spacing (default: far-field dx; L/64 for an analytic source)")
     interface_levels: int = option(24, ge=3, doc="interface levels from the bed to above the highest crest")

@@ -11,8 +11,8 @@ class FarfieldSection(Section):
     points_per_wavelength: float = option(16.0, ge=6.0, le=1e4, doc="grid points per target wavelength (dx = L / ppw)")
     order: int = option(6, choices=(2, 4, 6, 8), doc="finite-difference order in x and sigma")
     nz: int = option(9, ge=3, le=65, doc="vertical sigma nodes, surface included")
-    courant: float = option(0.5, gt=0.0, le=10.0, doc="Cr = c dt / dx on the linear phase speed")
-    dt: float | None = option(None, gt=0.0, units="s", doc="fixed time step; overrides courant")
+    courant: float = option(0.5, ge=1e-6, le=10.0, doc="Cr = c dt / dx on the linear phase speed")
+    dt: float | None = option(None, ge=1e-6, units="s", doc="fixed time step; overrides courant")
     clustering: str = option("cosine", choices=("cosine", "sine", "uniform"),
                              doc="vertical node distribution (cosine clusters toward the surface)")
     x_derivatives: str = option("fd", choices=("fd", "spectral"),

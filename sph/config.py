@@ -94,7 +94,7 @@ class SPHSection(Section):
     probes: tuple[tuple[float, ...], ...] = option((), doc="velocity probes, [[x, z], ...]", units="m")
     track_ids: tuple[int, ...] = option((), doc="particle ids (idp) whose paths and velocities are written "
                                                 "to tracks.nc (0 <= id < the particles the scene builds)")
-    output_interval: float | None = option(None, gt=0.0, units="s",
+    output_interval: float | None = option(None, ge=1e-6, units="s",
                                            doc="particle snapshot interval (default run.output_interval)")
     float32: bool = option(False, doc="float32 interaction arithmetic (faster, ~mm differences)")
 

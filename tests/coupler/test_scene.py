@@ -47,8 +47,8 @@ def test_base_scene_loads_and_is_frozen():
     ({"farfield__ordre": 4}, "farfield.ordre", "unknown key"),
     ({"farfield__order": 5}, "farfield.order", "[2, 4, 6, 8]"),
     ({"farfield__nz": 2}, "farfield.nz", ">= 3"),
-    ({"farfield__courant": 0.0}, "farfield.courant", "> 0.0"),
-    ({"farfield__courant": -1}, "farfield.courant", "> 0.0"),
+    ({"farfield__courant": 0.0}, "farfield.courant", ">= 1e-06"),
+    ({"farfield__courant": -1}, "farfield.courant", ">= 1e-06"),
     ({"farfield__order": "six"}, "farfield.order", "integer"),
     ({"farfield__order": True}, "farfield.order", "integer"),
     ({"farfield__points_per_wavelength": 5}, "farfield.points_per_wavelength", ">= 6"),
@@ -279,3 +279,19 @@ def test_an_override_to_default_removes_the_key():
     with pytest.raises(SceneError, match="unknown key; did you mean 'farfield.order'") as info:
         apply_overrides(BASE, ["farfield.ordre=default"])   # a misspelt key is not silently dropped
     assert info.value.key == "farfield.ordre"
+
+
+@pytest.mark.parametrize("key", ["farfield.courant", "farfield.dt", "run.output_interval",
+                                 "run.checkpoint_interval", "kinematics.interval", "coupling.exchange_interval",
+                                 "sph.output_interval"])
+def test_vanishing_steps_and_intervals_are_refused_not_overflowed(key):
+    """Found by the fuzzer: courant = 1.1e-308 passed `> 0` and the cost estimate then
+    overflowed on ceil(duration / dt). Steps and intervals are bounded below by 1e-6 s
+    (or 1e-6 for a Courant number), so a count of steps or frames is always finite."""
+    import pathlib, tomllib
+    scene = tomllib.loads((pathlib.Path(__file__).parents[2] / "configs" / "coupled_stokes2.toml").read_text())
+    sec, name = key.split(".")
+    scene.setdefault(sec, {})[name] = 5e-324
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(scene)
+    assert info.value.key == key and ">= 1e-06" in str(info.value)
