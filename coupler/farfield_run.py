@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from coupler.output import TimeSeriesFile
-from coupler.output.conventions import FARFIELD_GAUGES
+from coupler.output.conventions import FARFIELD, FARFIELD_GAUGES
 from coupler.schedules import TimeInterval, step_toward
 from coupler.simulation import ModelDriver
 
@@ -91,7 +91,7 @@ def farfield_outputs(driver: FarfieldDriver, scene, out: Path, interval: float):
     attrs = scene.attrs()
     writers = []
     ff = TimeSeriesFile(out / "farfield.nc", coords={"x": m.x}, series={"eta": ("x",), "phi_s": ("x",)},
-                        static={"h": (("x",), m.h)}, attrs=attrs)
+                        static={"h": (("x",), m.h)}, attrs=attrs, var_attrs=FARFIELD)
     writers.append((TimeInterval(interval), lambda mm, t: ff.append(t, eta=m.eta, phi_s=m.phi_s)))
 
     gx = np.asarray(scene.gauges.x if scene.gauges is not None else (), float)
@@ -116,7 +116,7 @@ def farfield_outputs(driver: FarfieldDriver, scene, out: Path, interval: float):
         kint = interval if scene.kinematics is None or scene.kinematics.interval is None else scene.kinematics.interval
         kf = TimeSeriesFile(out / "kinematics.nc", coords={"x": kx, "z": kz},
                             series={"eta": ("x",), "u": ("z", "x"), "w": ("z", "x"),
-                                    "u_surf": ("x",), "w_surf": ("x",)}, attrs=attrs)
+                                    "u_surf": ("x",), "w_surf": ("x",)}, attrs=attrs, var_attrs=FARFIELD)
 
         def write_kin(mm, t):
             frame = sample_frame(m, kx, kz)

@@ -68,10 +68,14 @@ SPH_GAUGES: dict[str, dict[str, str]] = {
     "u": dict(units="m s-1", long_name="horizontal velocity at the probe (along the flume)"),
     "w": dict(units="m s-1", long_name="vertical velocity at the probe"),
 }
-# gauges.nc: the far field's frame
+# farfield.nc, kinematics.nc and gauges.nc: positions in the far field's frame (x = 0 at its
+# left end, where a generation zone starts; the SPH files use the SPH frame, above)
+_FARFIELD_FRAME = "far-field frame: from the far field's left end, the generation end"
+FARFIELD: dict[str, dict[str, str]] = {
+    "x": dict(units="m", long_name=f"horizontal position ({_FARFIELD_FRAME})", axis="X"),
+}
 FARFIELD_GAUGES: dict[str, dict[str, str]] = {
-    "x": dict(units="m", long_name="horizontal position of the gauge (far-field frame, from the generation end)",
-              axis="X"),
+    "x": dict(units="m", long_name=f"horizontal position of the gauge ({_FARFIELD_FRAME})", axis="X"),
 }
 
 

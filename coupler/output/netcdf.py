@@ -87,13 +87,13 @@ class TimeSeriesFile:
             for name, values in coords.items():
                 dims[name] = len(values)
             f.dimensions = dims
+            var_attrs = var_attrs or {}
             for name, values in coords.items():
                 v = f.create_variable(name, (name,), data=np.asarray(values))
-                v.attrs.update(cf(name))
+                v.attrs.update(var_attrs.get(name, cf(name)))
             t = f.create_variable("time", ("time",), dtype="f8")
             t.attrs.update(cf("time"))
             static = static or {}
-            var_attrs = var_attrs or {}
             for name, vdims in self.series.items():
                 v = f.create_variable(name, ("time",) + tuple(vdims), dtype="f8", fillvalue=np.nan)
                 v.attrs.update(var_attrs.get(name, cf(name)))

@@ -37,8 +37,10 @@ def test_farfield_files_are_stamped_with_their_output_times(tmp_path):
         with xr.open_dataset(out / name, engine="h5netcdf") as ds:
             ds.sel(time=0.3)
             ds.sel(time=1.2)
-    with xr.open_dataset(out / "gauges.nc", engine="h5netcdf") as ds:   # which frame x is in
-        assert "far-field frame" in ds["x"].attrs["long_name"]
+    for name in ("gauges.nc", "farfield.nc", "kinematics.nc"):          # which frame x is in
+        with xr.open_dataset(out / name, engine="h5netcdf") as ds:
+            assert "far-field frame" in ds["x"].attrs["long_name"], name
+            assert ds["x"].attrs["units"] == "m" and ds["x"].attrs["axis"] == "X", name
     # the values the rules gave the unset keys are in every file: here the domain the model
     # built (its last node) and the step it took (100 steps to 1.2 s would be 0.012 s)
     import json
