@@ -6,7 +6,9 @@ the complete state of its model, its schedules and the record counts of its outp
 files, with the version, the scene and its hash as attributes. Each role keeps its
 checkpoints from the newest time every role of the run has, plus the common time
 before that: an MPI far field runs up to ``coupling.window`` frames ahead of the SPH,
-and keeping its own two newest once deleted every time the SPH had reached. A
+and keeping its own two newest once deleted every time the SPH had reached. Those older
+than another role's oldest go too (an MPI far field's while the SPH waited for the
+wave), and each rank prunes every role's (:func:`prune_checkpoints`). A
 checkpoint that cannot be written (a full disk) is reported and skipped; the run goes
 on and the older checkpoints stay.
 A restart rebuilds the run from the same scene with its output files reopened,
@@ -22,6 +24,7 @@ continued records carry the same times as the uninterrupted run's.
 from __future__ import annotations
 
 import json
+import math
 import re
 import sys
 from contextlib import contextmanager
@@ -104,22 +107,31 @@ class Checkpointer:
 
 
 def prune_checkpoints(directory: Path, role: str, keep: int = 2, roles: tuple[str, ...] | None = None) -> None:
-    """Delete ``role``'s checkpoints older than the ``keep`` newest times that every role
-    in ``roles`` (default: ``role`` alone) has; those and any later ones stay (the other
-    roles may still reach them). Newest by the time in the name (sorting the names would
-    put t = 100 s before t = 5 s)."""
+    """Delete the checkpoints of every role in ``roles`` (default: ``role`` alone) that no
+    restart can use: those older than the ``keep`` newest times that every role has (those
+    and any later ones stay: the other roles may still reach them), and those older than
+    another role's oldest, a time that role has passed without one and never comes back to
+    (a restart starts each role at one of its own): the checkpoints an MPI far field wrote
+    on its grid while the SPH waited for the wave. Each rank prunes the other roles' too:
+    the far field runs ahead, so at its last checkpoint the SPH may have reached no common
+    time yet, and its checkpoints of the wait stayed (16 files of a 4 s run). A checkpoint
+    being written is never among them: each role writes its times in increasing order, so a
+    new one is later than every time it has. Newest by the time in the name (sorting the
+    names would put t = 100 s before t = 5 s)."""
     found = checkpoints(directory)
-    mine = found.get(role, {})
-    common = sorted(set.intersection(*(set(found.get(r, {})) for r in (roles or (role,)))), key=float)
+    roles = roles or (role,)
     if keep <= 0:
-        doomed = list(mine)
-    elif len(common) < keep:
+        for p in found.get(role, {}).values():
+            p.unlink(missing_ok=True)
         return
-    else:
-        oldest_kept = float(common[-keep])
-        doomed = [t for t in mine if float(t) < oldest_kept]
-    for t in doomed:
-        mine[t].unlink(missing_ok=True)
+    common = sorted(set.intersection(*(set(found.get(r, {})) for r in roles)), key=float)
+    oldest_kept = float(common[-keep]) if len(common) >= keep else -math.inf
+    oldest = {r: min(map(float, found[r])) for r in roles if found.get(r)}
+    for r in roles:
+        passed = max((t for o, t in oldest.items() if o != r), default=-math.inf)
+        for t, p in found.get(r, {}).items():
+            if float(t) < max(oldest_kept, passed):
+                p.unlink(missing_ok=True)
 
 
 def checkpoints(directory: Path) -> dict[str, dict[str, Path]]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import shutil
 
 import numpy as np
+import pytest
 import xarray as xr
 
 from coupler.cli import main
@@ -171,6 +172,49 @@ def test_mpi_pruning_keeps_every_time_the_other_role_may_still_reach(tmp_path, m
     assert common_checkpoint_time(tmp_path, ("farfield", "sph")) == "1.500000000"
 
 
+@pytest.mark.parametrize("start", [3.25, 3.6])
+def test_mpi_pruning_drops_the_far_fields_checkpoints_of_the_sph_s_wait(tmp_path, monkeypatch, start):
+    """The far field writes its own on the grid while the SPH waits for the wave, and runs
+    ahead (a window of 16 frames is 0.8 s here): at its last one (4.0 s) the SPH had no two
+    common times yet, and a 4 s job with 0.25 s checkpoints kept all 16 of the far field's
+    (each rank pruned its own only). The SPH never goes back to a time before its own
+    oldest, so the far field's older ones go as soon as the SPH has one, whichever rank
+    prunes; a job stopped at the SPH's start restarts as it did (from 3.25 s)."""
+    from coupler.restart import common_checkpoint_time, prune_checkpoints
+
+    roles = ("farfield", "sph")
+    monkeypatch.setattr("coupler.restart._readable", lambda p: True)   # empty stand-ins
+
+    def write(role, t):
+        (tmp_path / f"checkpoint_{role}_{t:.9f}.h5").write_bytes(b"")
+        prune_checkpoints(tmp_path, role, keep=2, roles=roles)
+
+    def held(role):
+        return sorted(float(p.name.split("_")[-1][:-3]) for p in tmp_path.glob(f"checkpoint_{role}_*.h5"))
+
+    grid = [0.25 * k for k in range(1, 17)]
+    sph_times = [start] + [g for g in grid if g > start]
+    lag = 0.75   # the far field three checkpoints ahead
+
+    def sph_writes(upto):
+        while sph_times and sph_times[0] <= upto + 1e-9:
+            t = sph_times.pop(0)
+            write("sph", t)
+            if t == start:   # a job stopped here, just after the SPH's start
+                assert held("farfield") == [g for g in grid if start <= g <= upto + lag + 1e-9]
+                if start in grid:
+                    assert common_checkpoint_time(tmp_path, roles) == f"{start:.9f}"
+
+    for t in grid:
+        write("farfield", t)
+        sph_writes(t - lag)
+    if start == 3.6:   # the SPH has none yet: every one stays
+        assert len(held("farfield")) == 16
+    sph_writes(4.0)   # the far field has ended
+    assert held("farfield") == held("sph") == [3.75, 4.0]
+    assert common_checkpoint_time(tmp_path, roles) == "4.000000000"
+
+
 def test_checkpoints_off_the_output_grid_get_advice():
     from coupler.build import schedule_advice
     from coupler.scene import scene_from_dict
@@ -250,3 +294,4 @@ def test_a_checkpoint_or_file_of_the_older_layout_is_refused(tmp_path, capsys):
     swapped.to_netcdf(old_layout / "kinematics.nc", engine="h5netcdf")
     assert main(["run", str(scene), "--restart", str(old_layout), "--quiet"]) == 2
     assert "kinematics.nc has u('time', 'x', 'z'), this version writes u('time', 'z', 'x')" in capsys.readouterr().err
+
