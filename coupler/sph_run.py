@@ -196,6 +196,12 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
                 if model.time >= scene.run.duration - 1e-9:
                     return   # the wave never reaches the inlet: the run's end says so
                 if fixed_sph_start(scene) is not None:
+                    # the start's frames now, as the arrival rule's scan has them, so that the checkpoint
+                    # at the start holds them: in one process it held the far field at t = 0 (a restart
+                    # from it redid the far field's run to the start), over MPI no frames (a restart from
+                    # it stopped: the far field does not send them again). The first step asks the same
+                    # frames at the same time (the inlet's, at the model's time): the run is unchanged
+                    kin.frame_at(model.time)
                     why = "coupling.sph_start"
                     if scene.coupling.ramp_periods > 0:
                         why += f", kinematics ramped in over {scene.coupling.ramp_periods:g} periods"

@@ -322,6 +322,26 @@ def test_mpi_restart_reproduces_the_uninterrupted_run(mpi_run, tmp_path):
 
 
 @pytest.mark.mpi
+def test_an_mpi_job_with_a_fixed_sph_start_prunes_the_wait_and_restarts_from_the_start(tmp_path):
+    """coupling.sph_start = 0.3 s: the far-field rank writes its checkpoints at 0.1 and 0.2 s
+    while the SPH waits, and they stayed to the end (each rank pruned its own only). The
+    SPH's checkpoint at its start held no frames (it fetched the start's in its first step),
+    so a restart from it stopped: "frame t=0.30000000000000004 was not received"."""
+    sets = ["--set", "coupling.transport=mpi", "--set", "sph.dp=0.1", "--set", "sph.buffer_width=0.5",
+            "--set", "run.duration=0.45", "--set", "coupling.sph_start=0.3", "--set", "run.checkpoint_interval=0.1",
+            "--set", "sph.output_interval=0.1", "--quiet"]
+    full = tmp_path / "full"
+    r = run_mpi(["--out", str(full)] + sets, timeout=200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    names = sorted(p.name for p in full.glob("checkpoint_*.h5"))
+    assert not [n for n in names if "_0.1" in n or "_0.2" in n], names
+    part = _stopped_copy(full, tmp_path / "part", "0.4")
+    r = run_mpi(["--restart", str(part)] + sets, timeout=200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    _compare_dirs(full, part, ("sph_gauges.nc", "sph_diagnostics.nc", "gauges.nc", "kinematics.nc"))
+
+
+@pytest.mark.mpi
 def test_an_mpi_restart_refused_by_the_far_field_build_stops_both_ranks_with_2(mpi_run, tmp_path):
     """The far field's build refuses a folder missing gauges.nc; that ran before its error
     reporting, and the SPH rank waited 120 s for the handshake and exited 3."""

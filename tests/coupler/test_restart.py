@@ -295,3 +295,43 @@ def test_a_checkpoint_or_file_of_the_older_layout_is_refused(tmp_path, capsys):
     assert main(["run", str(scene), "--restart", str(old_layout), "--quiet"]) == 2
     assert "kinematics.nc has u('time', 'x', 'z'), this version writes u('time', 'z', 'x')" in capsys.readouterr().err
 
+
+def _farfield_time(checkpoint) -> float:
+    """The clock of the far field inside an in-process coupled checkpoint."""
+    import h5py
+
+    found = []
+    with h5py.File(checkpoint, "r") as f:
+        f.visititems(lambda name, obj: found.append(float(obj.attrs["time"]))
+                     if str(obj.attrs.get("__type__", "")).endswith(":PotentialFlowModel") else None)
+    assert len(found) == 1
+    return found[0]
+
+
+def test_the_checkpoint_at_a_fixed_sph_start_holds_the_far_field_at_that_time(tmp_path, capsys):
+    """With coupling.sph_start the SPH jumped to its start and wrote its checkpoint there
+    while the in-process far field was still at t = 0 (it stepped to the start in the first
+    SPH step): named 0.25 s, the checkpoint held a far field at 0 s, and a restart from it
+    redid the far field's run to the start. The far field is now stepped to the start's
+    frames first, as the arrival rule's scan steps it; the run is unchanged."""
+    from pathlib import Path
+
+    scene = Path(__file__).resolve().parents[2] / "configs" / "coupled_stokes2.toml"
+    sets = [a for kv in ("sph.dp=0.1", "sph.buffer_width=0.5", "run.duration=0.35", "coupling.sph_start=0.25",
+                         "run.checkpoint_interval=0.1", "sph.output_interval=0.1") for a in ("--set", kv)]
+    full = tmp_path / "full"
+    assert main(["run", str(scene), "--out", str(full), "--quiet"] + sets) == 0
+    start = full / "checkpoint_inprocess_0.250000000.h5"
+    assert _farfield_time(start) == pytest.approx(0.25, abs=1e-12)
+    part = tmp_path / "part"
+    shutil.copytree(full, part)
+    (part / "checkpoint_inprocess_0.300000000.h5").unlink()
+    capsys.readouterr()
+    assert main(["run", str(scene), "--restart", str(part), "--quiet"] + sets) == 0
+    assert "restarted from the checkpoint at t = 0.25" in capsys.readouterr().err
+    for name in ("farfield.nc", "kinematics.nc", "gauges.nc", "sph_gauges.nc", "sph_diagnostics.nc"):
+        with xr.open_dataset(full / name, engine="h5netcdf") as a, xr.open_dataset(part / name, engine="h5netcdf") as b:
+            assert a.sizes == b.sizes, name
+            np.testing.assert_array_equal(b["time"].values, a["time"].values)
+            for v in a.data_vars:
+                np.testing.assert_allclose(b[v].values, a[v].values, rtol=0, atol=1e-10, err_msg=f"{name}:{v}")
