@@ -162,3 +162,22 @@ def test_report_lists_gauges_without_a_target_and_says_why(tmp_path, capsys):
     summary = json.loads((run / "summary.json").read_text())[0]
     assert [g["x"] for g in summary["gauges"]] == [18.04, 24.44, 35.04, 41.04, 45.44, 52.04]
     assert all(g["amplitude_error"] is None for g in summary["gauges"])
+
+
+def test_a_stop_while_the_far_field_steps_to_a_fixed_sph_start_names_its_time(tmp_path, capsys, monkeypatch):
+    """With a fixed coupling.sph_start and coupling.ramp_periods > 0 the source is wrapped
+    (RampedSource), and the stop message lost the far field's time (found by helper-38):
+    Ctrl-C while the in-process far field steps to the start must name how far it got."""
+    import coupler.sources
+
+    def interrupted(self, t):
+        self.inner.frame(1.0)          # the far field has stepped to 1 s of the 2 s before the start
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(coupler.sources.RampedSource, "frame", interrupted)
+    run = tmp_path / "ramped"
+    assert main(["run", str(ROOT / "configs" / "coupled_stokes2.toml"), "--out", str(run), "--quiet",
+                 "--set", "run.duration=5.0", "--set", "coupling.sph_start=2.0",
+                 "--set", "coupling.ramp_periods=1.0"]) == 130
+    err = capsys.readouterr().err
+    assert "; the far field had reached t = 1.0000 s; the SPH at t = 2.0000 s; outputs" in err, err
