@@ -30,7 +30,7 @@ class SPHSection(Section):
     integrator: str = option("symplectic", choices=("verlet", "symplectic"), doc="time integrator")
     verlet_steps: int = option(40, ge=1, doc="Verlet: an Euler step every N steps")
     boundary: str = option("dbc", choices=("dbc", "mdbc"), doc="boundary particles: DBC or modified DBC")
-    boundary_layers: int = option(0, ge=0, doc="layers of boundary particles (0 = enough for 2h)")
+    boundary_layers: int = option(0, ge=0, le=100_000, doc="layers of boundary particles (0 = enough for 2h)")
     mdbc_corrector: bool = option(False, doc="mDBC: also refresh the boundary density before the "
                                            "symplectic corrector's interaction (DualSPHysics' "
                                            "MdbcCorrector, default off there too: the corrector then "

@@ -295,3 +295,22 @@ def test_vanishing_steps_and_intervals_are_refused_not_overflowed(key):
     with pytest.raises(SceneError) as info:
         scene_from_dict(scene)
     assert info.value.key == key and ">= 1e-06" in str(info.value)
+
+
+def _bundled(name: str) -> dict:
+    import pathlib, tomllib
+    return tomllib.loads((pathlib.Path(__file__).parents[2] / "configs" / f"{name}.toml").read_text())
+
+
+def test_huge_boundary_layer_counts_are_refused_not_overflowed():
+    """Found by session 36's sweep: sph.boundary_layers = 1e300 (an integer-valued float, taken
+    as the integer 10**300) passed `>= 0`, and the cost estimate then overflowed dividing the
+    particle count (OverflowError in check). The count is bounded, loosely (2h needs at most 9
+    layers; 100000 still reaches the memory refusal, test_scene_rules)."""
+    data = _bundled("dam_break")
+    data["sph"]["boundary_layers"] = 1e300
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(data)
+    assert info.value.key == "sph.boundary_layers" and "<= 100000" in str(info.value)
+    data["sph"]["boundary_layers"] = 100_000
+    assert scene_from_dict(data).sph.boundary_layers == 100_000
