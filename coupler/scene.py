@@ -497,6 +497,8 @@ def _validate_wave(s: Scene) -> None:
     w = s.wave
     try:
         L = w.length_estimate
+        if not (math.isfinite(L) and L > 0.0):   # a subnormal period: omega = inf, Newton gives NaN
+            raise ArithmeticError(L)
     except (ArithmeticError, ValueError):      # dispersion unsolvable in floating point
         key, value = ("wave.period", w.period) if w.period is not None else ("wave.wavelength", w.wavelength)
         raise SceneError(key, value, f"a value for which linear dispersion can be solved at depth "

@@ -302,6 +302,21 @@ def _bundled(name: str) -> dict:
     return tomllib.loads((pathlib.Path(__file__).parents[2] / "configs" / f"{name}.toml").read_text())
 
 
+@pytest.mark.parametrize("scene", ["farfield_stokes2", "stokes2_intermediate"])
+@pytest.mark.parametrize("period", [5e-324, 1e-310])
+def test_subnormal_wave_periods_are_refused_not_nan(scene, period):
+    """Found by session 36's sweep: at a subnormal period omega = 2 pi / T is inf and the
+    dispersion solve returned NaN without raising, so every later check passed on NaN: the
+    far field was refused naming farfield.generation_zone with a domain of "nan m", and an
+    analytic-source scene passed check's validation and failed in raschii (ZeroDivisionError)."""
+    data = _bundled(scene)
+    data["wave"]["period"] = period
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(data)
+    assert info.value.key == "wave.period" and "linear dispersion" in str(info.value)
+    assert "nan" not in str(info.value)
+
+
 def test_huge_boundary_layer_counts_are_refused_not_overflowed():
     """Found by session 36's sweep: sph.boundary_layers = 1e300 (an integer-valued float, taken
     as the integer 10**300) passed `>= 0`, and the cost estimate then overflowed dividing the
