@@ -268,6 +268,8 @@ def sizing_key(sized_by: str) -> str:
 def key_value(scene: Scene, key: str) -> Any:
     """The scene's value of ``section.key`` (a list for a tuple), for a message."""
     section, name = key.split(".")
+    if getattr(scene, section) is None:   # coupling.inlet_x of a scene without [coupling]: unset
+        return None
     value = getattr(getattr(scene, section), name)
     return list(value) if isinstance(value, tuple) else value
 

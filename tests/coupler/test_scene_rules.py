@@ -46,6 +46,10 @@ REFUSED = [
     # ... and a far field 0.6 m deep at the inlet fed a 1.0 m deep SPH tank (exit 0)
     ("coupled_stokes2", ["bathymetry.x=[0.0,10.0,12.0,40.0]", "bathymetry.h=[1.0,1.0,0.6,0.6]"], "bathymetry.h"),
     ("coupled_stokes2", ["bathymetry.x=[0.0,13.0,40.0]", "bathymetry.h=[1.0,1.0,0.9]"], "bathymetry.h"),
+    # session 36's sweep: a far field added to an analytic-source scene, sized past the inlet's
+    # rule position (no [coupling]): AttributeError naming the key's value instead of a refusal
+    ("stokes2_deep", ["farfield.absorption_zone=1e6"], "coupling.inlet_x"),
+    ("stokes2_intermediate", ["farfield.generation_zone=1e6"], "coupling.inlet_x"),
 ]
 
 
@@ -126,6 +130,18 @@ def test_memory_refusal_names_boundary_layers():
     scene = load_scene(CONFIGS / "dam_break.toml", ["sph.boundary_layers=100000"])
     err = memory_refusal(scene)
     assert err is not None and err.key == "sph.boundary_layers"
+
+
+def test_memory_refusal_names_an_unset_inlet_x_without_coupling():
+    """A far field added to an analytic-source scene takes the inlet's position by rule; the
+    memory refusal named coupling.inlet_x and then failed reading it from the absent
+    [coupling] section (AttributeError, session 36's sweep): the value is None, unset."""
+    from coupler.cost import memory_refusal
+
+    scene = load_scene(CONFIGS / "stokes2_deep.toml", ["farfield.absorption_zone=1e5"])
+    err = memory_refusal(scene, available_mb=1000.0)
+    assert err is not None and err.key == "coupling.inlet_x" and err.value is None
+    assert "far field" in str(err)
 
 
 def test_a_shoal_the_wave_must_break_on_gets_advice():
