@@ -29,8 +29,10 @@ def check_combinations(s) -> None:
     for rule in (_sections_need_their_model, _one_gravity, _coupling_needs_an_inlet, _file_only_with_file_transport,
                  _periodic_far_field_has_no_inlet, _relaxation_needs_a_generation_zone,
                  _fixed_dt_within_courant_limit, _rk4_steps_the_shortest_wave, _smoothing_window_fits_the_grid,
-                 _outlet_leaves_fluid, _surface_gauges_in_the_fluid, _flat_bed_under_the_inlet,
-                 _frames_resolve_the_period, _interface_not_finer_than_particles):
+                 _outlet_leaves_fluid, _surface_gauges_in_the_fluid,
+                 # before the flat-bed rule, which builds the interface grid these size
+                 _interface_not_finer_than_particles, _flat_bed_under_the_inlet,
+                 _frames_resolve_the_period):
         rule(s)
 
 

@@ -50,6 +50,15 @@ REFUSED = [
     # rule position (no [coupling]): AttributeError naming the key's value instead of a refusal
     ("stokes2_deep", ["farfield.absorption_zone=1e6"], "coupling.inlet_x"),
     ("stokes2_intermediate", ["farfield.generation_zone=1e6"], "coupling.inlet_x"),
+    # ... and with a [bathymetry] the flat-bed rule built the interface grid before the rule that
+    # bounds its spacing and levels: OverflowError at 5e-324, ValueError (array too large) at
+    # 1e-300 or 1e300 levels, and 1e9 levels allocated for minutes
+    ("coupled_stokes2", ["bathymetry.x=[0.0,40.0]", "bathymetry.h=[1.0,1.0]", "coupling.interface_dx=5e-324"],
+     "coupling.interface_dx"),
+    ("coupled_stokes2", ["bathymetry.x=[0.0,40.0]", "bathymetry.h=[1.0,1.0]", "coupling.interface_dx=1e-300"],
+     "coupling.interface_dx"),
+    ("coupled_stokes2", ["bathymetry.x=[0.0,40.0]", "bathymetry.h=[1.0,1.0]", "coupling.interface_levels=1e300"],
+     "coupling.interface_levels"),
 ]
 
 
