@@ -329,3 +329,64 @@ def test_huge_boundary_layer_counts_are_refused_not_overflowed():
     assert info.value.key == "sph.boundary_layers" and "<= 100000" in str(info.value)
     data["sph"]["boundary_layers"] = 100_000
     assert scene_from_dict(data).sph.boundary_layers == 100_000
+
+
+def _numeric_keys(section_cls) -> list[str]:
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(section_cls)
+    out = []
+    for f in dataclasses.fields(section_cls):
+        t = hints[f.name]
+        args = set(typing.get_args(t)) or {t}
+        if args & {int, float} and bool not in args:
+            out.append(f.name)
+    return out
+
+
+def _all_finite(value) -> bool:
+    import math
+
+    if isinstance(value, dict):
+        return all(_all_finite(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return all(_all_finite(v) for v in value)
+    if isinstance(value, float):
+        return math.isfinite(value)
+    return True
+
+
+@pytest.mark.parametrize("scene_file", ["coupled_stokes2", "stokes2_intermediate", "farfield_stokes2", "dam_break"])
+def test_every_numeric_key_at_an_extreme_is_refused_or_gives_a_finite_estimate(scene_file):
+    """A deterministic sweep of what the fuzz test samples (session 36 found 11 crashes this
+    way with courant, dt and output_interval, then helper-37 found boundary_layers = 1e300,
+    a subnormal period, a far field added to an analytic scene, and interface sizes checked
+    too late): every numeric key of every section, also of a section the scene lacks, at
+    each extreme either loads, with a finite cost estimate, or is refused with a SceneError
+    that names a key. Anything else (OverflowError, ZeroDivisionError, NaN) fails."""
+    import copy
+    import pathlib
+    import tomllib
+
+    from coupler.cost import farfield_cost, sph_cost
+
+    base = tomllib.loads((pathlib.Path(__file__).parents[2] / "configs" / f"{scene_file}.toml").read_text())
+    crashes = []
+    for sec, cls in SECTIONS.items():
+        for name in _numeric_keys(cls):
+            for value in (0, -1.0, 5e-324, 1e-300, 1e300, -1e300, float("nan"), float("inf")):
+                data = copy.deepcopy(base)
+                data.setdefault(sec, {})[name] = value
+                try:
+                    scene = scene_from_dict(data)
+                    costs = [farfield_cost(scene) if scene.farfield is not None else {},
+                             sph_cost(scene) if scene.sph is not None else {}]
+                    if not _all_finite(costs):
+                        crashes.append(f"{sec}.{name} = {value}: a non-finite estimate")
+                except SceneError as exc:
+                    if not exc.key:
+                        crashes.append(f"{sec}.{name} = {value}: a SceneError naming no key")
+                except Exception as exc:    # noqa: BLE001 - any other exception is the defect
+                    crashes.append(f"{sec}.{name} = {value}: {type(exc).__name__}: {exc}")
+    assert not crashes, "\n".join(crashes[:20])
