@@ -1,4 +1,5 @@
-"""Guards: remove fluid particles that leave the domain or whose density leaves
+"""Guards: remove fluid and buffer particles that leave the domain (the box, fixed at
+build time, that the cell grid covers: sph.model) and fluid particles whose density leaves
 [rho_min, rho_max] (counted as ``excluded``, as DualSPHysics' "particles out");
 stop with :class:`GuardError` when more than ``max_excluded_fraction`` of the initial
 fluid is excluded, any position, velocity or density is not finite, or the run has
@@ -18,6 +19,8 @@ import numpy as np
 from numba import njit, prange
 
 from sph.particles import BOUNDARY, BUFFER, FLUID
+
+_NAMES = {FLUID: "fluid", BOUNDARY: "boundary", BUFFER: "buffer"}
 
 
 class GuardError(RuntimeError):
@@ -74,8 +77,7 @@ class Guards:
         bad_vel = ~np.isfinite(ps.vel).all(axis=1)
         bad_rho = ~np.isfinite(ps.rho)
         bad = bad_pos | bad_vel | bad_rho
-        names = {FLUID: "fluid", BOUNDARY: "boundary", BUFFER: "buffer"}
-        kinds = ", ".join(f"{int(np.sum(bad & (ps.ptype == t)))} {name}" for t, name in names.items()
+        kinds = ", ".join(f"{int(np.sum(bad & (ps.ptype == t)))} {name}" for t, name in _NAMES.items()
                           if np.any(bad & (ps.ptype == t)))
         fields = ", ".join(f for f, sel in (("position", bad_pos), ("velocity", bad_vel), ("density", bad_rho))
                            if sel.any())
@@ -87,22 +89,39 @@ class Guards:
                 f"dt = {model.last_dt:.4g} s: the run has gone unstable; lower sph.cfl or raise sph.coefsound")
 
     def _why_excluded(self, ps, mask) -> str:
-        """Which criterion removed the particles of ``mask`` (this step's), where, and the key
-        that usually cures it."""
-        pos, rho = ps.pos[mask], ps.rho[mask]
+        """Which criterion removed the particles of ``mask`` (this step's): how many of which
+        type, where (the ranges, and the id and position of the one with the lowest id), and
+        the key that usually cures it. Leaving the domain is told apart by where: above the
+        tank (overtopping), or through its sides and bottom, by fluid (through a wall or
+        the bed) or by buffer particles (past the end of the bed: Inlet UW keeps the
+        particles that leave its zone's upstream edge, and in a closed flume's frame the
+        bed particles drift upstream; the bed reaches one buffer width beyond the zone)."""
+        pos, rho, ptype, idp = ps.pos[mask], ps.rho[mask], ps.ptype[mask], ps.idp[mask]
         outside = np.any((pos < self.lo) | (pos > self.hi), axis=1)
+        over = outside & (pos[:, -1] > self.hi[-1])
+        side = outside & ~over
         low = ~outside & (rho < self.rho_min)
         high = ~outside & (rho > self.rho_max)
+        box = f"x outside {self.lo[0]:.4g}..{self.hi[0]:.4g} m or z < {self.lo[-1]:.4g} m"
         parts = []
-        for sel, what, cure in ((outside, "left the domain", "a wave overtopping the tank: raise sph.tank_height"),
-                                (low, f"density below sph.rho_min = {self.rho_min:g}",
-                                 "lower sph.cfl or raise sph.coefsound"),
-                                (high, f"density above sph.rho_max = {self.rho_max:g}",
-                                 "lower sph.cfl or raise sph.coefsound")):
+        for sel, what, cure in (
+                (over, f"left the domain above the tank (z > {self.hi[-1]:.4g} m)",
+                 "a wave overtopping the tank: raise sph.tank_height"),
+                (side & (ptype == FLUID), f"left the domain through a wall or the bed ({box})",
+                 "the run has gone unstable; lower sph.cfl or raise sph.coefsound"),
+                (side & (ptype != FLUID), f"left the domain past the end of the bed ({box})",
+                 "a buffer drifting out of its zone: raise sph.buffer_width, which sets how far the bed "
+                 "reaches beyond the zone"),
+                (low, f"density below sph.rho_min = {self.rho_min:g}", "lower sph.cfl or raise sph.coefsound"),
+                (high, f"density above sph.rho_max = {self.rho_max:g}", "lower sph.cfl or raise sph.coefsound")):
             if sel.any():
                 p = pos[sel]
+                kinds = ", ".join(f"{int(np.sum(ptype[sel] == t))} {name}" for t, name in _NAMES.items()
+                                  if np.any(ptype[sel] == t))
+                first = int(np.argmin(idp[sel]))
                 parts.append(f"{int(sel.sum())} this step {what} at x = {p[:, 0].min():.4g}..{p[:, 0].max():.4g} m, "
-                             f"z = {p[:, -1].min():.4g}..{p[:, -1].max():.4g} m ({cure})")
+                             f"z = {p[:, -1].min():.4g}..{p[:, -1].max():.4g} m ({kinds}; particle id "
+                             f"{int(idp[sel][first])} at (x, z) = ({p[first, 0]:.4g}, {p[first, -1]:.4g}) m; {cure})")
         return "; ".join(parts)
 
     def _check_mach(self, model) -> None:

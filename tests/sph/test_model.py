@@ -206,6 +206,88 @@ def test_guards_exclude_and_raise():
         m2.step()
 
 
+def _grid_box(m):
+    c = m.cells
+    return c.lo, c.lo + c.nc * c.size
+
+
+@pytest.mark.parametrize("where", ["left", "below", "above", "right"])
+@pytest.mark.parametrize("kind", [FLUID, BUFFER])
+def test_particles_outside_the_cell_grid_keep_every_pair(where, kind):
+    """Particles just outside the cell grid (fixed at build time) are clamped into its edge
+    cells: the neighbour list equals the brute-force one and the interaction its NumPy
+    twin; at the step's end the guard excludes them and counts them."""
+    from sph.interaction import interact_reference
+
+    m = small_model()
+    lo, hi = _grid_box(m)
+    s = m.cfg.support
+    ex, ez = {"left": (lo[0] - 0.01, 0.3), "below": (0.5, lo[1] - 0.01),
+              "above": (0.5, hi[1] + 0.01), "right": (hi[0] + 0.01, 0.3)}[where]
+    step = {"left": (-1, 0), "below": (0, -1), "above": (0, 1), "right": (1, 0)}[where]
+    ps = m.particles
+    k = np.flatnonzero(ps.ptype == FLUID)[:3]
+    # one just outside, one further out and one inside, all within 2h of each other
+    ps.pos[k[0]] = [ex, ez]
+    ps.pos[k[1]] = [ex + 0.5 * s * step[0] + 0.02 * step[1], ez + 0.5 * s * step[1] + 0.02 * step[0]]
+    ps.pos[k[2]] = [ex - 0.4 * s * step[0], ez - 0.4 * s * step[1]]
+    ps.ptype[k[:2]] = kind
+    ids = ps.idp[k[:2]].copy()
+    m.compute_forces()
+    ps, c = m.particles, m.cells
+    d2 = ((ps.pos[:, None, :] - ps.pos[None, :, :]) ** 2).sum(-1)
+    near = (d2 < (c.support + c.skin) ** 2) & ~np.eye(ps.n, dtype=bool) & (ps.ptype[:, None] != BUFFER)
+    near &= ~((ps.ptype[:, None] == BOUNDARY) & (ps.ptype[None, :] == BOUNDARY))
+    for a in range(ps.n):
+        row = c.nl[a, :c.nl_count[a]]
+        np.testing.assert_array_equal(np.sort(row[row < ps.n]), np.flatnonzero(near[a]))
+    ar, ace, vdt = interact_reference(ps.pos, ps.vel, ps.rho, ps.p, ps.mass, ps.ptype, m.params)
+    ace[:, 1] -= np.where(ps.ptype == FLUID, m.g, 0.0)
+    np.testing.assert_allclose(m.ar, ar, rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(m.ace, ace, rtol=1e-10, atol=1e-9)
+    m.guards.max_fraction = 1.0
+    m.step()
+    assert m.excluded >= 2 and not np.isin(ids, m.particles.idp).any()
+
+
+@pytest.mark.parametrize("where", ["upstream", "above", "wall"])
+def test_stop_for_particles_out_of_the_domain_names_type_side_id_and_cure(where):
+    """A particle out of the domain is excluded; the stop says which particles left, where
+    (type, side, the lowest id and its position) and the cure for that side: buffer
+    particles past the end of a flume's bed (an Inlet UW buffer drifting upstream) are told
+    to widen sph.buffer_width, not to raise sph.tank_height as an overtopping wave is."""
+    from tests.sph.test_inlets import StubKinematics, sph_cfg
+    from sph.inlets import build_flume, make_inlet
+
+    if where == "upstream":
+        cfg = sph_cfg("uw", dp=0.1, length=1.0, damping_length=0.3, buffer_width=0.3)
+        m = build_flume(cfg)
+        make_inlet(m, cfg, StubKinematics())
+        kind = BUFFER
+    else:
+        m = small_model()
+        kind = FLUID
+    lo, hi = m.guards.lo, m.guards.hi
+    ps = m.particles
+    k = np.flatnonzero(ps.ptype == kind)[:3]          # 3 of 100 (200) fluid > 1 %
+    x = {"upstream": lo[0] - 0.01, "above": 0.5, "wall": hi[0] + 0.01}[where]
+    z = {"upstream": 0.05, "above": hi[1] + 0.01, "wall": 0.3}[where]
+    ps.pos[k] = np.column_stack([np.full(3, x), z + 0.1 * np.arange(3)])
+    first = int(ps.idp[k].min())
+    with pytest.raises(GuardError) as err:
+        m.step()
+    cause = err.value.cause
+    assert f"particle id {first} at (x, z) = ({x:.4g}" in cause, cause
+    if where == "upstream":
+        assert "3 buffer" in cause and "past the end of the bed" in cause and "sph.buffer_width" in cause, cause
+        assert "tank_height" not in cause, cause
+    elif where == "above":
+        assert "3 fluid" in cause and "above the tank" in cause and "sph.tank_height" in cause, cause
+    else:
+        assert "3 fluid" in cause and "through a wall or the bed" in cause and "sph.cfl" in cause, cause
+        assert "tank_height" not in cause, cause
+
+
 def test_non_finite_stop_says_what_and_where():
     """A zero density (1 / rho in the compiled kernels, which divide as NumPy does in
     their parallel loops) stops the step with a GuardError naming the particles' type,
