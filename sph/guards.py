@@ -33,9 +33,11 @@ class Guards:
     ENERGY_EVERY = 25   # steps between energy checks
 
     def __init__(self, lo, hi, rho_min: float, rho_max: float, max_fraction: float, n_fluid0: int,
-                 max_speed: float = np.inf, max_energy_growth: float = 0.0, energy_scale: float = 0.0):
+                 max_speed: float = np.inf, max_energy_growth: float = 0.0, energy_scale: float = 0.0,
+                 wall_top: float = np.inf):
         self.lo = np.asarray(lo, dtype=float)
         self.hi = np.asarray(hi, dtype=float)
+        self.wall_top = float(wall_top)   # the boundary particles' highest z: a jet above it goes over a wall
         self.rho_min, self.rho_max = rho_min, rho_max
         self.max_fraction = max_fraction
         self.n_fluid0 = max(int(n_fluid0), 1)
@@ -92,14 +94,16 @@ class Guards:
         """Which criterion removed the particles of ``mask`` (this step's): how many of which
         type, where (the ranges, and the id and position of the one with the lowest id), and
         the key that usually cures it. Leaving the domain is told apart by where: above the
-        tank (overtopping), or through its sides and bottom, by fluid (through a wall or
+        tank (overtopping), over a wall's top sideways (a jet: fluid above the boundary
+        particles' highest z), or through its sides and bottom, by fluid (through a wall or
         the bed) or by buffer particles (past the end of the bed: Inlet UW keeps the
         particles that leave its zone's upstream edge, and in a closed flume's frame the
         bed particles drift upstream; the bed reaches one buffer width beyond the zone)."""
         pos, rho, ptype, idp = ps.pos[mask], ps.rho[mask], ps.ptype[mask], ps.idp[mask]
         outside = np.any((pos < self.lo) | (pos > self.hi), axis=1)
         over = outside & (pos[:, -1] > self.hi[-1])
-        side = outside & ~over
+        over_wall = outside & ~over & (pos[:, -1] > self.wall_top) & (ptype == FLUID)
+        side = outside & ~over & ~over_wall
         low = ~outside & (rho < self.rho_min)
         high = ~outside & (rho > self.rho_max)
         box = f"x outside {self.lo[0]:.4g}..{self.hi[0]:.4g} m or z < {self.lo[-1]:.4g} m"
@@ -107,6 +111,8 @@ class Guards:
         for sel, what, cure in (
                 (over, f"left the domain above the tank (z > {self.hi[-1]:.4g} m)",
                  "a wave overtopping the tank: raise sph.tank_height"),
+                (over_wall, f"left the domain over a wall (z above its top, {self.wall_top:.4g} m; {box})",
+                 "a jet or a wave over the tank's walls: raise sph.tank_height"),
                 (side & (ptype == FLUID), f"left the domain through a wall or the bed ({box})",
                  "the run has gone unstable; lower sph.cfl or raise sph.coefsound"),
                 (side & (ptype != FLUID), f"left the domain past the end of the bed ({box})",

@@ -90,7 +90,8 @@ class SPHModel:
                              cfg.max_excluded_fraction, n_fluid0,
                              max_speed=cfg.max_mach * self.eos.c0,
                              max_energy_growth=cfg.max_energy_growth,
-                             energy_scale=fluid_mass * cfg.gravity * h_swl)
+                             energy_scale=fluid_mass * cfg.gravity * h_swl,
+                             wall_top=float(bnd[:, 1].max()) if bnd.size else np.inf)
         self.damping = (DampingZone(cfg.tank_length - cfg.damping_length, cfg.damping_length,
                                     cfg.damping_strength, cfg.damping_shape) if cfg.damping_length > 0 else None)
         self.surface_gauges = SurfaceGauges(cfg.gauges, top, cfg.dp)

@@ -250,7 +250,7 @@ def test_particles_outside_the_cell_grid_keep_every_pair(where, kind):
     assert m.excluded >= 2 and not np.isin(ids, m.particles.idp).any()
 
 
-@pytest.mark.parametrize("where", ["upstream", "above", "wall"])
+@pytest.mark.parametrize("where", ["upstream", "above", "wall", "over_wall"])
 def test_stop_for_particles_out_of_the_domain_names_type_side_id_and_cure(where):
     """A particle out of the domain is excluded; the stop says which particles left, where
     (type, side, the lowest id and its position) and the cure for that side: buffer
@@ -270,8 +270,9 @@ def test_stop_for_particles_out_of_the_domain_names_type_side_id_and_cure(where)
     lo, hi = m.guards.lo, m.guards.hi
     ps = m.particles
     k = np.flatnonzero(ps.ptype == kind)[:3]          # 3 of 100 (200) fluid > 1 %
-    x = {"upstream": lo[0] - 0.01, "above": 0.5, "wall": hi[0] + 0.01}[where]
-    z = {"upstream": 0.05, "above": hi[1] + 0.01, "wall": 0.3}[where]
+    x = {"upstream": lo[0] - 0.01, "above": 0.5, "wall": hi[0] + 0.01, "over_wall": hi[0] + 0.01}[where]
+    # over_wall: a jet past the right wall above its top (0.8 m), below the box's top
+    z = {"upstream": 0.05, "above": hi[1] + 0.01, "wall": 0.3, "over_wall": 0.9}[where]
     ps.pos[k] = np.column_stack([np.full(3, x), z + 0.1 * np.arange(3)])
     first = int(ps.idp[k].min())
     with pytest.raises(GuardError) as err:
@@ -283,9 +284,12 @@ def test_stop_for_particles_out_of_the_domain_names_type_side_id_and_cure(where)
         assert "tank_height" not in cause, cause
     elif where == "above":
         assert "3 fluid" in cause and "above the tank" in cause and "sph.tank_height" in cause, cause
-    else:
+    elif where == "wall":
         assert "3 fluid" in cause and "through a wall or the bed" in cause and "sph.cfl" in cause, cause
         assert "tank_height" not in cause, cause
+    else:
+        assert "3 fluid" in cause and "over a wall" in cause and "sph.tank_height" in cause, cause
+        assert "sph.cfl" not in cause, cause
 
 
 def test_non_finite_stop_says_what_and_where():
