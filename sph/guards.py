@@ -23,6 +23,11 @@ from sph.particles import BOUNDARY, BUFFER, FLUID
 _NAMES = {FLUID: "fluid", BOUNDARY: "boundary", BUFFER: "buffer"}
 
 
+def _count_by_type(ptype) -> str:
+    """``ptype``'s particles counted by type, for a message: "3 fluid, 1 buffer"."""
+    return ", ".join(f"{int(np.sum(ptype == t))} {name}" for t, name in _NAMES.items() if np.any(ptype == t))
+
+
 class GuardError(RuntimeError):
     def __init__(self, step: int, time: float, cause: str):
         self.step, self.time, self.cause = step, time, cause
@@ -79,8 +84,7 @@ class Guards:
         bad_vel = ~np.isfinite(ps.vel).all(axis=1)
         bad_rho = ~np.isfinite(ps.rho)
         bad = bad_pos | bad_vel | bad_rho
-        kinds = ", ".join(f"{int(np.sum(bad & (ps.ptype == t)))} {name}" for t, name in _NAMES.items()
-                          if np.any(bad & (ps.ptype == t)))
+        kinds = _count_by_type(ps.ptype[bad])
         fields = ", ".join(f for f, sel in (("position", bad_pos), ("velocity", bad_vel), ("density", bad_rho))
                            if sel.any())
         where = ps.extra.get("pos_pre", ps.pos)[bad]
@@ -122,8 +126,7 @@ class Guards:
                 (high, f"density above sph.rho_max = {self.rho_max:g}", "lower sph.cfl or raise sph.coefsound")):
             if sel.any():
                 p = pos[sel]
-                kinds = ", ".join(f"{int(np.sum(ptype[sel] == t))} {name}" for t, name in _NAMES.items()
-                                  if np.any(ptype[sel] == t))
+                kinds = _count_by_type(ptype[sel])
                 first = int(np.argmin(idp[sel]))
                 parts.append(f"{int(sel.sum())} this step {what} at x = {p[:, 0].min():.4g}..{p[:, 0].max():.4g} m, "
                              f"z = {p[:, -1].min():.4g}..{p[:, -1].max():.4g} m ({kinds}; particle id "

@@ -288,8 +288,7 @@ def test_vanishing_steps_and_intervals_are_refused_not_overflowed(key):
     """Found by the fuzzer: courant = 1.1e-308 passed `> 0` and the cost estimate then
     overflowed on ceil(duration / dt). Steps and intervals are bounded below by 1e-6 s
     (or 1e-6 for a Courant number), so a count of steps or frames is always finite."""
-    import pathlib, tomllib
-    scene = tomllib.loads((pathlib.Path(__file__).parents[2] / "configs" / "coupled_stokes2.toml").read_text())
+    scene = _bundled("coupled_stokes2")
     sec, name = key.split(".")
     scene.setdefault(sec, {})[name] = 5e-324
     with pytest.raises(SceneError) as info:
@@ -366,12 +365,10 @@ def test_every_numeric_key_at_an_extreme_is_refused_or_gives_a_finite_estimate(s
     each extreme either loads, with a finite cost estimate, or is refused with a SceneError
     that names a key. Anything else (OverflowError, ZeroDivisionError, NaN) fails."""
     import copy
-    import pathlib
-    import tomllib
 
     from coupler.cost import farfield_cost, sph_cost
 
-    base = tomllib.loads((pathlib.Path(__file__).parents[2] / "configs" / f"{scene_file}.toml").read_text())
+    base = _bundled(scene_file)
     crashes = []
     for sec, cls in SECTIONS.items():
         for name in _numeric_keys(cls):
