@@ -315,6 +315,11 @@ class RampedSource(KinematicsSource):
             raise ValueError(f"ramp must be > 0 s, got {ramp}")
         self.inner, self.start, self.ramp = inner, float(start), float(ramp)
 
+    @property
+    def model(self):
+        """The in-process far field the wrapped source steps, if any (a stop names its time)."""
+        return getattr(self.inner, "model", None)
+
     def time_of(self, n: int) -> float:
         return self.inner.time_of(n)
 

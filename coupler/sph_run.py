@@ -166,10 +166,7 @@ def build_sph_simulation(scene, out: Path, progress: bool = True, source=None):
     sim = Simulation(driver, scene.run.duration, writers=writers + extra_writers, on_failure=[on_failure],
                      progress=progress, label="SPH")
     waits = kin is not None and waits_for_arrival(scene)
-    source = getattr(kin, "source", None)
-    while hasattr(source, "inner"):          # coupling.ramp_periods wraps the source (RampedSource)
-        source = source.inner
-    farfield = getattr(source, "model", None)   # an in-process far field
+    farfield = getattr(getattr(kin, "source", None), "model", None)   # an in-process far field
     if farfield is not None:   # a stop while the SPH waits for the wave names how far the far field got
         sim.farfield_time = lambda: float(farfield.time)
 
