@@ -432,7 +432,35 @@ def cmd_run(args) -> int:
                    f"same files in {out}. Run it without mpiexec{fix}")
         return _fail(message, EXIT_BAD_INPUT) if rank == 0 else EXIT_BAD_INPUT
     create_output_folder(out, "--out" if args.restart is None else "--restart")
+    _fresh_folder(out, args)
     return _run_scene(scene, out, progress, restart=args.restart, quiet=args.quiet)
+
+
+def _fresh_folder(out: Path, args, comm=None) -> None:
+    """A fresh run's folder (``--restart`` absent): an earlier run's checkpoints there are
+    deleted when that run completed and refused when it did not
+    (:func:`coupler.restart.clear_for_fresh_run`). Over MPI rank 0 decides and every rank
+    gets its verdict, so that no rank reads the folder after another has started writing."""
+    if args.restart is not None:
+        return
+    from coupler.restart import clear_for_fresh_run
+
+    verdict = None
+    if comm is None or comm.Get_rank() == 0:
+        try:
+            verdict = ("ok", clear_for_fresh_run(out))
+        except SceneError as exc:
+            verdict = ("refused", (exc.key, exc.value, exc.allowed))
+        except OSError as exc:   # a checkpoint that cannot be deleted; over MPI no rank may be left waiting
+            verdict = ("refused", ("--out", str(out), f"a folder whose earlier run's checkpoints this user can "
+                                                      f"delete ({exc})"))
+    if comm is not None:
+        verdict = comm.bcast(verdict, root=0)
+    kind, what = verdict
+    if kind == "refused":
+        raise SceneError(*what)
+    if what and (comm is None or comm.Get_rank() == 0):
+        print(f"wavecouple: {what}", file=sys.stderr)
 
 
 def _choose_gathers(scene):
@@ -470,6 +498,7 @@ def _run_mpi(scene, out, progress, args) -> int:
 
             scene = replace(scene, coupling=replace(scene.coupling, transport="inprocess"))
             create_output_folder(out, "--out" if args.restart is None else "--restart")
+            _fresh_folder(out, args)
             return _run_scene(scene, out, progress, restart=args.restart, quiet=args.quiet)   # in-process checkpoints
         return _fail("coupling.transport = 'mpi' needs two ranks: start it with "
                      "`mpiexec -n 2 wavecouple run SCENE` (the venv's .venv/bin/mpiexec), or set "
@@ -480,6 +509,10 @@ def _run_mpi(scene, out, progress, args) -> int:
     if comm.Get_size() == 2:
         # every rank: mkdir with exist_ok; a third rank is refused by run_mpi
         create_output_folder(out, "--out" if args.restart is None else "--restart")
+        try:
+            _fresh_folder(out, args, comm)
+        except SceneError as exc:   # rank 0 says it, once
+            return _fail(str(exc), EXIT_BAD_INPUT) if comm.Get_rank() == 0 else EXIT_BAD_INPUT
         if comm.Get_rank() == 0:   # what is built and the advice, once, as a run in one process prints them
             from coupler.build import advice, plan
 

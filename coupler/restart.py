@@ -134,6 +134,42 @@ def prune_checkpoints(directory: Path, role: str, keep: int = 2, roles: tuple[st
                 p.unlink(missing_ok=True)
 
 
+def clear_for_fresh_run(directory: Path) -> str | None:
+    """Before a fresh run (no ``--restart``) into ``directory``: what to do with the
+    checkpoints an earlier run left there. The fresh run overwrites the outputs they belong
+    to, and :func:`prune_checkpoints` would rank its own checkpoints against theirs: an
+    earlier, longer run's newest times are every role's, so the new run's were deleted as it
+    wrote them, and a later ``--restart`` resumed the earlier run's state over this run's
+    files. Checkpoints that could continue a run that did not complete (``run_info.json``:
+    interrupted, stopped, running or no record) are refused, naming the folder, before any
+    work: starting afresh over them would lose that. Any others (a completed run's, which a
+    restart cannot run longer, or an MPI job's stopped before its ranks shared a checkpoint
+    time: the far field's of the SPH's wait) can continue nothing and are deleted; the line
+    saying so is returned. None when the folder holds no checkpoint."""
+    from coupler import run_status
+
+    files = sorted(Path(directory).glob("checkpoint_*.h5"))
+    if not files:
+        return None
+    status = run_status.read(directory).get("status")
+    found = checkpoints(directory)
+    roles = tuple(sorted(found))
+    restartable = (roles in _HOW and bool(set.intersection(*(set(found[r]) for r in roles))))
+    if status != "completed" and restartable:
+        at = run_status.read(directory).get("stopped_at_s")
+        when = (f" ({status}" + (f" at t = {at:g} s" if isinstance(at, (int, float)) else "") + ")"
+                if status else " (run_info.json gives no status)")
+        raise SceneError("--out", str(directory),
+                         f"a folder without an unfinished run's checkpoints: it holds {len(files)} of a run that "
+                         f"did not complete{when}. Continue that run with --restart {directory}, or start afresh "
+                         f"in another folder (--out), or delete {Path(directory) / 'checkpoint_*.h5'} first")
+    for p in files:
+        p.unlink(missing_ok=True)
+    whose = ("the completed earlier run" if status == "completed" else
+             "an earlier run that no restart can continue (its roles share no checkpoint time)")
+    return f"deleted the {len(files)} checkpoints of {whose} in {directory}, whose outputs this run overwrites"
+
+
 def checkpoints(directory: Path) -> dict[str, dict[str, Path]]:
     """{role: {time string: path}} of the checkpoints in a run folder."""
     found: dict[str, dict[str, Path]] = {}

@@ -16,7 +16,8 @@ from pathlib import Path
 FILE = "run_info.json"
 
 
-def _read(out: Path) -> dict:
+def read(out: Path) -> dict:
+    """The folder's record ({} when it has none or it cannot be read)."""
     try:
         info = json.loads((Path(out) / FILE).read_text())
     except (OSError, ValueError):
@@ -34,7 +35,7 @@ def _write(out: Path, info: dict) -> None:
 def begin(out: Path, scene_hash: str, restarted: bool = False) -> None:
     """A fresh run replaces any earlier run's record; a restart keeps what its first part
     recorded and is running again."""
-    info = _read(out) if restarted else {}
+    info = read(out) if restarted else {}
     info.update(status="running", scene_sha256=scene_hash,
                 started=time.strftime("%Y-%m-%dT%H:%M:%S%z"), restarted=restarted)
     for key in ("stopped_at_s", "stop_reason"):
@@ -45,7 +46,7 @@ def begin(out: Path, scene_hash: str, restarted: bool = False) -> None:
 def record(out: Path, summary: dict) -> None:
     """The run's summary (steps, wall time, rates, ...) added to the record ``begin`` wrote, so
     that ``started`` and ``restarted`` stay (after a restart the counts are this part's)."""
-    info = _read(out)
+    info = read(out)
     info.update(summary)
     _write(out, info)
 
@@ -54,7 +55,7 @@ def end(out: Path, status: str, time_s: float | None = None, reason: str | None 
     """Mark how the run ended, keeping what the run wrote (its summary when it completed).
     Called while a run is stopping: a file that cannot be written (a full disk) is said on
     stderr and never masks the error that stopped the run."""
-    info = _read(out)
+    info = read(out)
     info["status"] = status
     if status != "completed":
         from coupler.schedules import decimal_time
@@ -73,7 +74,7 @@ def end(out: Path, status: str, time_s: float | None = None, reason: str | None 
 def status_line(out: Path) -> str | None:
     """What ``report`` says about a run that did not complete (None when it did, or when
     the folder holds no status: a run of an older version)."""
-    info = _read(out)
+    info = read(out)
     status = info.get("status")
     if status in (None, "completed"):
         return None

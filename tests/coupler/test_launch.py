@@ -44,3 +44,22 @@ def test_launcher_environment_is_read_without_mpi(tmp_path):
         for k in ("PMI_SIZE", "PMI_RANK"):
             os.environ.pop(k, None)
         os.environ.update(saved)
+
+
+def test_an_mpi_run_over_an_unfinished_runs_checkpoints_is_refused_once(tmp_path):
+    """Rank 0 reads the folder and both ranks act on its verdict: exit 2 on both, the
+    message once, nothing in the folder touched (coupler.restart.clear_for_fresh_run)."""
+    import json
+
+    out = tmp_path / "run"
+    out.mkdir()
+    for role in ("farfield", "sph"):   # a time both ranks share: the job could continue
+        (out / f"checkpoint_{role}_1.000000000.h5").write_bytes(b"an unfinished run's")
+    (out / "run_info.json").write_text(json.dumps({"status": "interrupted", "stopped_at_s": 1.2}))
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    r = _run([str(BIN / "mpiexec"), "-n", "2", str(BIN / "wavecouple"), "run",
+              str(ROOT / "configs" / "coupled_stokes2.toml"), "--set", "coupling.transport=mpi",
+              "--set", "run.duration=0.2", "--out", str(out), "--quiet"])
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("holds 2 of a run that did not complete (interrupted at t = 1.2 s)") == 1, r.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before

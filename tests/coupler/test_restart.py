@@ -335,3 +335,56 @@ def test_the_checkpoint_at_a_fixed_sph_start_holds_the_far_field_at_that_time(tm
             np.testing.assert_array_equal(b["time"].values, a["time"].values)
             for v in a.data_vars:
                 np.testing.assert_allclose(b[v].values, a[v].values, rtol=0, atol=1e-10, err_msg=f"{name}:{v}")
+
+
+def test_a_fresh_run_over_a_completed_runs_checkpoints_keeps_its_own(tmp_path, capsys):
+    """A shorter fresh run into the folder of a completed longer one: the old run's
+    checkpoints (t = 2, 3 s) were every role's newest times, so pruning deleted the new
+    run's own (t = 1 s) as it wrote them and a restart would have resumed the old run's
+    state over the new run's files. They are now deleted first, with a line saying so."""
+    scene, full = _full_run(tmp_path)
+    capsys.readouterr()
+    assert main(["run", str(scene), "--out", str(full), "--quiet", "--set", "run.duration=1.5"]) == 0
+    assert "deleted the 2 checkpoints of the completed earlier run" in capsys.readouterr().err
+    assert sorted(p.name for p in full.glob("checkpoint_*.h5")) == ["checkpoint_inprocess_1.000000000.h5"]
+
+
+@pytest.mark.parametrize("status", ["interrupted", "stopped", "running"])
+def test_a_fresh_run_over_an_unfinished_runs_checkpoints_is_refused(tmp_path, capsys, status):
+    """An unfinished run's checkpoints can still continue it (--restart): a fresh run into
+    its folder is refused before any work, naming the folder and both ways out, and leaves
+    every file as it was."""
+    import json
+
+    scene, full = _full_run(tmp_path)
+    info = json.loads((full / "run_info.json").read_text())
+    info.update(status=status, stopped_at_s=2.5)
+    (full / "run_info.json").write_text(json.dumps(info))
+    before = {p.name: p.read_bytes() for p in full.iterdir()}
+    capsys.readouterr()
+    assert main(["run", str(scene), "--out", str(full), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"option '--out' = '{full}' is not allowed" in err
+    assert f"holds 2 of a run that did not complete ({status} at t = 2.5 s)" in err
+    assert f"--restart {full}" in err and "checkpoint_*.h5 first" in err
+    assert {p.name: p.read_bytes() for p in full.iterdir()} == before
+    # the restart it points to is accepted (the interrupted run continues)
+    assert main(["run", str(scene), "--restart", str(full), "--quiet"]) == 0
+
+
+def test_a_fresh_run_over_checkpoints_no_restart_can_use_deletes_them(tmp_path, capsys):
+    """An MPI job stopped during the SPH's wait leaves the far field's checkpoints alone, with
+    no common time (`--restart` refuses them): the run's docs say to run it again, and a fresh
+    run into the folder goes ahead and deletes them."""
+    import json
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    out = tmp_path / "waited"
+    out.mkdir()
+    (out / "checkpoint_farfield_1.000000000.h5").write_bytes(b"the wait's")
+    (out / "run_info.json").write_text(json.dumps({"status": "interrupted", "stopped_at_s": 1.5}))
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
+    assert "of an earlier run that no restart can continue" in capsys.readouterr().err
+    assert sorted(p.name for p in out.glob("checkpoint_*.h5")) == [
+        "checkpoint_inprocess_2.000000000.h5", "checkpoint_inprocess_3.000000000.h5"]
