@@ -45,7 +45,15 @@ class SceneError(ValueError):
             return
         what = ("option" if key.startswith("-") else "argument" if key in ("scene", "report DIR")
                 else "environment variable" if key.isupper() else "scene key")
-        super().__init__(f"{what} '{key}' = {value!r} is not allowed: {allowed}")
+        super().__init__(f"{what} '{key}' = {_shown(value)} is not allowed: {allowed}")
+
+
+def _shown(value: Any) -> str:
+    """``value`` as the message prints it: an integer of more than 16 digits (a float such
+    as 1e300 given for an integer key) as that float, not as its 301 digits."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10 ** 16:
+        return repr(float(value))
+    return repr(value)
 
 
 def option(default: Any = dataclasses.MISSING, *, doc: str = "", units: str = "",

@@ -272,15 +272,18 @@ def make_wave(theory: str, height: float, depth: float, period: float | None = N
         kw["length"] = length
     else:
         kw["period"] = period
-    if theory == "airy":
-        model = raschii.AiryWave(**kw)
-    elif theory == "stokes2":
-        model = raschii.StokesWave(N=2, **kw)
-    elif theory == "stokes5":
-        model = raschii.StokesWave(N=5, **kw)
-    else:
-        from .wave_cache import fenton_wave   # solved once per machine (on disk)
-        model = fenton_wave(N=order or 20, **kw)
+    # raschii's period-to-length iteration divides by zero for an absurd period (1e23 s)
+    # and warns; the scene's rules refuse such a wave by the length it returns
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        if theory == "airy":
+            model = raschii.AiryWave(**kw)
+        elif theory == "stokes2":
+            model = raschii.StokesWave(N=2, **kw)
+        elif theory == "stokes5":
+            model = raschii.StokesWave(N=5, **kw)
+        else:
+            from .wave_cache import fenton_wave   # solved once per machine (on disk)
+            model = fenton_wave(N=order or 20, **kw)
     L = float(model.length)
     T = float(model.period) if period is None else float(period)
     return TargetWave(theory=theory, height=height, depth=depth, period=T, length=L, g=g,

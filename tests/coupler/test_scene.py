@@ -387,3 +387,28 @@ def test_every_numeric_key_at_an_extreme_is_refused_or_gives_a_finite_estimate(s
                 except Exception as exc:    # noqa: BLE001 - any other exception is the defect
                     crashes.append(f"{sec}.{name} = {value}: {type(exc).__name__}: {exc}")
     assert not crashes, "\n".join(crashes[:20])
+
+
+@pytest.mark.parametrize("value", [1e300, -1e300, 1e20])
+def test_a_huge_integer_valued_float_is_printed_as_given(value):
+    """An integer key given 1e300 is read as the integer 10**300; its refusal printed all
+    301 digits. It prints the float now (session 36 left it)."""
+    data = _bundled("farfield_stokes2")
+    data["farfield"]["nz"] = value
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(data)
+    assert f"'farfield.nz' = {value!r} is not allowed" in str(info.value)
+    assert len(str(info.value)) < 120
+
+
+def test_an_absurd_period_is_refused_without_raschiis_warning():
+    """raschii's Airy period-to-length iteration divides by zero at T = 1e23 s and printed a
+    RuntimeWarning before the scene's refusal (session 36 left it); now only the refusal."""
+    import warnings
+
+    data = _bundled("farfield_stokes2")
+    data["wave"].update(period=1e23, theory="airy")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SceneError):
+            scene_from_dict(data)
