@@ -300,6 +300,7 @@ def advice(scene, damping_reflection=None) -> list[str]:
                      "by +-1.1 deg; with it -0.06/+0.13 mm and -0.4/+0.3 deg); set farfield.long_wave_absorption = true")
     lines += damping_advice(scene, damping_reflection)
     lines += buffer_advice(scene)
+    lines += buffer_bed_advice(scene)
     lines += circulation_advice(scene)
     lines += interface_spacing_advice(scene)
     from coupler.coupled import inlet_reach_advice
@@ -511,6 +512,93 @@ def buffer_advice(scene) -> list[str]:
             f"(Stokes drift plus the source frame's current), leaving a gap at the buffer's upstream edge that "
             f"travels {g['travel']:.3f} m in {g['drift_time']:.0f} s and so comes within the kernel support "
             f"({g['support']:.3f} m) of the interface; set sph.buffer_width >= {need:.4g} m or sph.refill = true"]
+
+
+def buffer_bed_drift(scene) -> dict | None:
+    """How far the Inlet UW buffer's bed particles drift upstream in the run (with or without
+    ``refill``: refill fills gaps at the left edge, it keeps no particle from leaving it).
+
+    In a closed flume's frame (the source's current U = -M / h, :func:`buffer_gap`) the
+    Lagrangian mean velocity at the bed, u_L = u_SD + U, is negative: u_SD(-h) / |U| =
+    2kh / sinh(2kh) < 1 (linear theory), 0.44 on the reference case. The first particle to
+    leave is the bed layer's (z = -h + dp / 2) of the zone's upstream column, x = -W + dp / 2.
+    It drifts at u_SD + U while the interface grid holds it; past the grid's first column
+    (``coupler.coupled.interface_grid_for``: a wave height and dp upstream of -W) the
+    kinematics are clamped in x, the bed's Stokes drift (all of it from u's x gradient: w = 0
+    at the bed) is gone and it drifts at U. The bed ends at -2W (``sph.inlet_geometry``) and
+    the domain a kernel support 2h beyond the bed's last particle (``sph.model``); the guard
+    excludes a particle past it. The particle swings a / sinh(kh) either side of its mean
+    path, so it leaves once the mean travel reaches W + 2h less that swing. Drift time as
+    :func:`buffer_gap`'s. Returns the bed drift u_SD + U (m/s), the drift past the grid U,
+    the drift time t_d, the mean travel over t_d, the swing, the width W, the support, the
+    times the first particle passes the bed's end and leaves the domain (inf when it stays)
+    and the width that keeps it inside; None when the scene has no Inlet UW. Paths integrated
+    through the inlet's kinematics leave at 149.2 s on the reference case in the closed
+    flume's frame (estimated 148.9 s) and at 20.47 s on a small steep scene (20.51 s,
+    tests/coupler/test_cli.py). A kinematics file with columns further upstream than the
+    grid this scene would write keeps the Stokes drift longer: the particle leaves later."""
+    sph = scene.sph
+    if sph is None or sph.inlet != "uw" or scene.wave is None:
+        return None
+    from coupler.coupled import interface_grid_for, target_wave, x_offset
+    from sph.inlet_geometry import buffer_width, flume_layout
+
+    wave = target_wave(scene)
+    W, dp, s = buffer_width(sph), sph.dp, sph.support
+    a, k, h = wave.amplitude, wave.k, wave.depth
+    z_bed = -h + 0.5 * dp
+    u_in = float(wave.stokes_drift(z_bed)) + wave.current
+    u_out = wave.current
+    x_start = -W + 0.5 * dp
+    x_grid = float(interface_grid_for(scene).x[0]) - x_offset(scene)
+    x_exit = flume_layout(sph)["bed_left"] + 0.5 * dp - s
+    inside = max(x_start - x_grid, 0.0)          # the mean path's length inside the grid
+    swing = a * math.cosh(k * 0.5 * dp) / math.sinh(k * h)
+    t_ramp = 0.5 * sph.ramp_periods * wave.period
+    t_drift = max(scene.run.duration - t_ramp, 0.0)
+
+    def travel_in(t, inside):          # upstream travel of the mean path after t of drift
+        if u_in >= 0.0:
+            return 0.0
+        if t <= inside / -u_in:
+            return -u_in * t
+        return inside + max(-u_out, 0.0) * (t - inside / -u_in)
+
+    def time_to(distance):             # when the particle first reaches ``distance`` upstream of its start
+        d = distance - swing
+        if u_in >= 0.0 or (d > inside and u_out >= 0.0):
+            return math.inf
+        if d <= inside:
+            return t_ramp + max(d, 0.0) / -u_in
+        return t_ramp + inside / -u_in + (d - inside) / -u_out
+
+    # another width W' (whole columns) moves the start by W - W' and the grid's first column
+    # by W_res - W' (it follows the width asked for, W_res, the start the one built, W)
+    needed = travel_in(t_drift, inside + W - sph.resolved_buffer_width) + swing - s
+    return {"bed_drift": u_in, "grid_drift": u_out, "grid_edge": x_grid, "drift_time": t_drift,
+            "travel": travel_in(t_drift, inside), "swing": swing, "width": W, "support": s, "exit_x": x_exit,
+            "bed_end_time": time_to(x_start + 2.0 * W), "exit_time": time_to(x_start - x_exit),
+            "needed_width": needed}
+
+
+def buffer_bed_advice(scene) -> list[str]:
+    """A warning when the Inlet UW buffer's bed particles drift upstream out of the domain
+    within the run (:func:`buffer_bed_drift`), with the width that keeps them in."""
+    g = buffer_bed_drift(scene)
+    if g is None or g["exit_time"] > scene.run.duration:
+        return []
+    dp = scene.sph.dp
+    # whole lattice columns, as buffer_advice; one more at least (the width asked for, not the
+    # one built, sets the grid's first column, and a wider grid slows the drift)
+    need = max(math.ceil(g["needed_width"] / dp - 1e-9), round(g["width"] / dp) + 1) * dp
+    return [f"sph.buffer_width = {g['width']:.3g} m with run.duration = {scene.run.duration:g} s: the buffer's "
+            f"bed particles drift upstream at {1e3 * -g['bed_drift']:.2f} mm/s (Stokes drift plus the source "
+            f"frame's current), and at {1e3 * -g['grid_drift']:.2f} mm/s (the current alone) upstream of the "
+            f"interface grid's first column (x = {g['grid_edge']:.3g} m); the first pass the end of the bed "
+            f"(x = {-2 * g['width']:.3g} m) at about t = {g['bed_end_time']:.0f} s and leave the domain "
+            f"(x < {g['exit_x']:.3g} m) at about t = {g['exit_time']:.0f} s, where the guard excludes them "
+            f"(they count against sph.max_excluded_fraction); "
+            f"set sph.buffer_width >= {need:.4g} m"]
 
 
 def damping_reflection_of(scene):

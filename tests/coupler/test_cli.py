@@ -110,6 +110,115 @@ def test_check_advises_a_wider_buffer_when_the_drift_gap_reaches_the_interface(c
     assert buffer_gap(load_scene(scene, ["run.duration=100", "sph.refill=true"])) is None
 
 
+def test_check_advises_a_wider_buffer_when_the_bed_particles_drift_out_of_the_domain(capsys):
+    """In the closed flume's frame the buffer's bed layer (dp / 2 above the bed) drifts upstream
+    at u_SD + U < 0, and past the interface grid's first column (a wave height and dp upstream of
+    -W, where the kinematics are clamped in x) at U alone; its upstream column's particle leaves
+    the domain once its mean path, less its orbital swing a / sinh(kh), has come W + 2h (the bed
+    reaches -2W, the domain a support beyond the bed's last particle). Against linear theory's
+    closed forms: u_SD(z) = a^2 omega k cosh(2k(z + h)) / (2 sinh^2 kh) with the intrinsic
+    omega = k c, and U = -M / h with M = g a^2 / (2 c), so u_SD(-h) + U = -1.69 mm/s and U =
+    -3.00 mm/s on the reference case (the project's second-order M: -1.70 and -3.02); the
+    first leave at about 149 s of a 0.3 m buffer at dp 0.02. In raschii's frame (U = 0) the bed
+    drifts forward and nothing leaves."""
+    import math
+
+    from coupler.build import buffer_bed_advice, buffer_bed_drift
+    from coupler.scene import load_scene
+
+    scene = str(Path(__file__).resolve().parents[2] / "configs" / "stokes2_intermediate.toml")
+    L, T, a, h, dp, W, support = 5.2255, 2.0, 0.04, 1.0, 0.02, 0.3, 0.0849
+    k, c = 2 * math.pi / L, L / T
+    u_sd = a * a * (k * c) * k * math.cosh(2 * k * 0.5 * dp) / (2 * math.sinh(k * h) ** 2)
+    u_r = -9.81 * a * a / (2 * c * h)
+    swing = a / math.sinh(k * h)
+    inside = 0.08 + dp + 0.5 * dp                     # from -W + dp / 2 to the grid's first column
+    t_exit = 2.0 + inside / -(u_sd + u_r) + (W + support - swing - inside) / -u_r
+    zmf = ["sph.analytic_frame=zero_mass_flux"]
+    g = buffer_bed_drift(load_scene(scene, zmf))
+    assert g["bed_drift"] == pytest.approx(u_sd + u_r, rel=0.03)
+    assert g["grid_drift"] == pytest.approx(u_r, rel=0.03)
+    assert g["exit_time"] == pytest.approx(t_exit, rel=0.03)
+    for duration, advised in ((140, False), (160, True), (400, True)):
+        sets = zmf + [f"run.duration={duration}"]
+        assert main(["check", scene, "--json"] + [a for s in sets for a in ("--set", s)]) == 0
+        lines = [a for a in json.loads(capsys.readouterr().out)["advice"] if "bed particles" in a]
+        assert len(lines) == int(advised), (duration, lines)
+        if advised:
+            assert lines[0].startswith(f"sph.buffer_width = 0.3 m with run.duration = {duration} s")
+            assert f"{1e3 * -(u_sd + u_r):.1f}" in lines[0] and f"{1e3 * -u_r:.1f}" in lines[0]
+            assert f"t = {g['exit_time']:.0f} s" in lines[0]
+            need = _advised_buffer_width(lines[0])
+            followed = load_scene(scene, sets + [f"sph.buffer_width={need}"])
+            assert buffer_bed_advice(followed) == [], (need, lines[0])
+            assert need - buffer_bed_drift(followed)["needed_width"] < dp + 1e-9
+    # refill fills gaps at the upstream edge and keeps no particle from leaving it
+    assert buffer_bed_advice(load_scene(scene, zmf + ["run.duration=160", "sph.refill=true"]))
+    raschii = buffer_bed_drift(load_scene(scene, ["run.duration=400"]))
+    assert raschii["bed_drift"] == pytest.approx(u_sd, rel=0.03) and raschii["exit_time"] == math.inf
+    assert buffer_bed_advice(load_scene(scene, ["run.duration=400"])) == []
+    assert buffer_bed_drift(load_scene(scene, ["sph.inlet=u"])) is None
+
+
+BED_DRIFT_SCENE = """
+[run]
+duration = 22.0
+[wave]
+theory = "stokes2"
+height = 0.05
+period = 1.0
+depth = 0.2
+[sph]
+inlet = "uw"
+analytic_frame = "zero_mass_flux"
+coefh = 1.5
+dp = 0.02
+water_depth = 0.2
+tank_height = 0.35
+tank_length = 0.6
+damping_length = 0.3
+ramp_periods = 2.0
+"""
+
+
+def test_the_bed_drift_estimate_matches_paths_through_the_inlet_kinematics(tmp_path):
+    """Inlet UW imposes the buffer's motion, so its particles' paths are those of the inlet's
+    kinematics alone (an SPH run of this scene, 0.6 m tank, tracked the upstream column's
+    bed particle to 19.4 s, where its fluid went unstable, and these paths followed it to
+    0.5 mm). Midpoint steps of T / 100: inside the interface grid the bed particle drifts at
+    6.4 mm/s (6.30 estimated), beyond its first column at 13.1 mm/s (13.14), and leaves the
+    domain at 20.47 s (20.51 s estimated). A single drift speed, u_SD + U throughout, would
+    put the exit at 27 s."""
+    import numpy as np
+
+    from coupler.build import buffer_bed_advice, buffer_bed_drift
+    from coupler.coupled import analytic_source, interface_grid_for, make_kinematics
+    from coupler.scene import load_scene
+
+    path = tmp_path / "bed_drift.toml"
+    path.write_text(BED_DRIFT_SCENE)
+    scene = load_scene(path, [])
+    g = buffer_bed_drift(scene)
+    assert buffer_bed_advice(scene) and g["exit_time"] < scene.run.duration
+    kin = make_kinematics(scene, analytic_source(scene, interface_grid_for(scene)))
+    dp, dt = scene.sph.dp, scene.wave.period / 100
+    x, z = np.array([-g["width"] + 0.5 * dp]), np.array([0.5 * dp])      # the upstream column's bed particle
+    t, exit_time, path_x = 0.0, None, []
+    while exit_time is None and t < scene.run.duration:
+        u1, w1 = kin.velocity(x, z, t)
+        u2, w2 = kin.velocity(x + 0.5 * dt * u1, z + 0.5 * dt * w1, t + 0.5 * dt)
+        x, z, t = x + dt * u2, z + dt * w2, t + dt
+        path_x.append(float(x[0]))
+        if x[0] < g["exit_x"]:
+            exit_time = t
+    assert exit_time == pytest.approx(g["exit_time"], abs=0.5)
+    mean = np.convolve(path_x, np.ones(100) / 100, mode="valid")        # over whole periods
+    inside = (mean[400] - mean[1000]) / 6.0                                # t = 4.5 .. 10.5 s
+    beyond = (mean[1500] - mean[1800]) / 3.0                               # t = 15.5 .. 18.5 s
+    assert inside == pytest.approx(-g["bed_drift"], rel=0.03)
+    assert beyond == pytest.approx(-g["grid_drift"], rel=0.03)
+
+
 @pytest.mark.parametrize("dp, duration", [(0.04, 40.0), (0.02, 40.0), (0.04, 100.0), (0.0333333333333, 60.0)])
 def test_the_advised_buffer_width_silences_the_advice(dp, duration):
     """The buffer is built from whole lattice columns, round(W / dp): the width the advice
