@@ -278,9 +278,9 @@ def memory_refusal(scene, available_mb: float | None = None):
         if lay["length"] / lay["wavelength"] < ff.points_per_wavelength:
             key = "farfield.points_per_wavelength"
         else:
-            from coupler.scene import sizing_key
+            from coupler.scene import length_key
 
-            key = sizing_key(lay["sized_by"])
+            key = length_key(scene, with_wavelength=False)
         what = (f"the far field ({lay['length']:.4g} m long, {ff.points_per_wavelength:g} points per "
                 f"wavelength, nz = {ff.nz})")
         parts.append((farfield_cost(scene)["memory_mb"], key, what))

@@ -265,6 +265,35 @@ def sizing_key(sized_by: str) -> str:
     return "farfield.length"
 
 
+def length_key(scene: Scene, with_wavelength: bool = True) -> str:
+    """The key behind the far field's length: the largest of the parts that add up to it
+    (``Scene.farfield_layout``). ``sizing_key`` names the part that sized the working
+    region, which misses the zones and the wavelength the layout adds to it: a huge
+    ``farfield.absorption_zone`` was refused naming ``gauges.x``. A part the scene leaves
+    to its rule (a zone of 2 L, half a wavelength past a gauge) names the wave's period
+    (or wavelength); ``with_wavelength = False`` leaves the wavelength out (the length in
+    wavelengths: a longer wave does not make more of them)."""
+    lay, ff = scene.farfield_layout(), scene.farfield
+    if ff.length is not None or ff.boundary == "periodic":
+        return sizing_key(lay["sized_by"])
+    L = lay["wavelength"]
+    wave_key = "wave.period" if scene.wave.period is not None else "wave.wavelength"
+    key = sizing_key(lay["sized_by"])
+    gen_key = "farfield.generation_zone" if ff.generation_zone is not None else wave_key
+    parts = [(lay["absorption"], "farfield.absorption_zone" if ff.absorption_zone is not None else wave_key)]
+    if key == "bathymetry.x":
+        return key
+    if key == "farfield.generation_zone":       # the zone and one wavelength past it
+        parts += [(lay["generation"], gen_key), (L, wave_key)]
+    elif key == "coupling.inlet_x" and (scene.coupling is None or scene.coupling.inlet_x is None):
+        parts += [(lay["generation"], gen_key), (1.5 * L, wave_key)]   # the inlet at gen + L, and L / 2
+    else:                                        # a gauge or the inlet, and half a wavelength past it
+        parts += [(lay["length"] - lay["absorption"] - 0.5 * L, key), (0.5 * L, wave_key)]
+    if not with_wavelength:
+        parts = [p for p in parts if p[1] != wave_key] or [(0.0, key)]
+    return max(parts, key=lambda p: p[0])[1]
+
+
 def key_value(scene: Scene, key: str) -> Any:
     """The scene's value of ``section.key`` (a list for a tuple), for a message."""
     section, name = key.split(".")
@@ -556,7 +585,7 @@ def _validate_farfield(s: Scene) -> None:
     dx = lay["wavelength"] / ff.points_per_wavelength
     length = lay["length"]
     if not length <= MAX_FARFIELD_LENGTH:   # the domain grows to hold the gauges, the inlet, the bathymetry
-        key = sizing_key(lay["sized_by"])
+        key = length_key(s)
         raise SceneError(key, key_value(s, key), f"a far field at most {MAX_FARFIELD_LENGTH:g} m long; sized by "
                                                  f"{lay['sized_by']}, it would be {length:.4g} m")
     if length < 4 * dx:

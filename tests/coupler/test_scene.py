@@ -412,3 +412,20 @@ def test_an_absurd_period_is_refused_without_raschiis_warning():
         warnings.simplefilter("error")
         with pytest.raises(SceneError):
             scene_from_dict(data)
+
+
+@pytest.mark.parametrize("section, key, value", [
+    ("farfield", "absorption_zone", 1e300),      # was refused naming gauges.x (session 36's sweep)
+    ("farfield", "absorption_zone", 5e6),
+    ("farfield", "generation_zone", 2e6),
+    ("gauges", "x", [5e6]),
+    ("wave", "period", 1e23),                    # was refused naming farfield.generation_zone
+])
+def test_a_far_field_too_long_is_refused_naming_the_part_that_makes_it_so(section, key, value):
+    data = _bundled("farfield_stokes2")
+    data[section][key] = value
+    if key == "period":
+        data["wave"]["theory"] = "airy"
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(data)
+    assert info.value.key == f"{section}.{key}" and "a far field at most 1e+06 m long" in str(info.value)
