@@ -151,12 +151,13 @@ def clear_for_fresh_run(directory: Path) -> str | None:
     files = sorted(Path(directory).glob("checkpoint_*.h5"))
     if not files:
         return None
-    status = run_status.read(directory).get("status")
+    info = run_status.read(directory)
+    status = info.get("status")
     found = checkpoints(directory)
     roles = tuple(sorted(found))
     restartable = (roles in _HOW and bool(set.intersection(*(set(found[r]) for r in roles))))
     if status != "completed" and restartable:
-        at = run_status.read(directory).get("stopped_at_s")
+        at = info.get("stopped_at_s")
         when = (f" ({status}" + (f" at t = {at:g} s" if isinstance(at, (int, float)) else "") + ")"
                 if status else " (run_info.json gives no status)")
         raise SceneError("--out", str(directory),
