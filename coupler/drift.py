@@ -25,9 +25,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import h5py
 import numpy as np
 
+from coupler.output.h5part import open_particles
 from sph.particles import BUFFER
 
 
@@ -60,8 +60,12 @@ def group_velocity(wave) -> float:
 
 
 def _snapshots(path):
-    with h5py.File(path, "r") as f:
-        steps = sorted((int(k.split("#")[1]) for k in f if k.startswith("Step#")))
+    """The steps that open (by name: a kill can leave the file's listing or its newest
+    step damaged, ``coupler.output.h5part.readable_steps``) and their times."""
+    from coupler.output.h5part import readable_steps
+
+    steps = readable_steps(path)[0]
+    with open_particles(path) as f:
         times = np.array([f[f"Step#{n}"].attrs["TimeValue"] for n in steps])
     return steps, times
 
@@ -94,7 +98,7 @@ def measure_drift(h5part: str | Path, wave, x0: float, water_depth: float, ramp_
         return _unmeasured(wave, water_depth, n_bins)
     t2 = times[-1]
     cg = group_velocity(wave)
-    with h5py.File(h5part, "r") as f:
+    with open_particles(h5part) as f:
         first = _read(f, steps[0], ("x", "z", "id", "type"))
         last = _read(f, steps[-1], ("x", "id", "type"))
         moving = first["type"] != 1

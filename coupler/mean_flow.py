@@ -24,9 +24,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import h5py
 import numpy as np
 
+from coupler.output.h5part import open_particles
 from sph.particles import FLUID
 
 
@@ -45,11 +45,12 @@ def mean_current_profile(h5part: str | Path, x_range: tuple[float, float], z_top
     edges = np.linspace(0.0, z_top, n_bins + 1)
     span = periods_per_window * period
     sums: dict[int, list] = {}
-    with h5py.File(h5part, "r") as f:
-        for key in f:
-            if not key.startswith("Step#"):
-                continue
-            g = f[key]
+    from coupler.output.h5part import readable_steps
+
+    steps = readable_steps(h5part)[0]   # by name: a kill can leave the file's listing damaged
+    with open_particles(h5part) as f:
+        for n in steps:
+            g = f[f"Step#{n}"]
             t = float(g.attrs["TimeValue"])
             if t < t_start - 1e-9:
                 continue
@@ -95,7 +96,7 @@ def lagrangian_mean_velocity(h5part: str | Path, t0: float, span: float) -> dict
         raise ValueError(f"{h5part}: no snapshots at t = {t0:g} s and {t0 + span:g} s "
                          f"(have {times[0]:g}..{times[-1]:g} s)")
     inside = [i for i in range(len(times)) if t0 - tol <= times[i] < t0 + span - tol]
-    with h5py.File(h5part, "r") as f:
+    with open_particles(h5part) as f:
         def read(i, names):
             g = f[f"Step#{steps[i]}"]
             d = {k: g[k][()] for k in names}

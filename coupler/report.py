@@ -115,6 +115,22 @@ def unreadable_outputs(d: Path) -> list[str]:
     return [f.name for f in _output_files(d) if not _readable(f)]
 
 
+def damaged_particles(d: Path) -> str | None:
+    """What a kill during a snapshot's write left wrong in ``particles.h5part`` (the report
+    reads the steps before it), with how to rewrite the file for ParaView; None when whole."""
+    from coupler.output.h5part import readable_steps
+
+    f = d / "particles.h5part"
+    if not f.exists() or f.name in unreadable_outputs(d):
+        return None
+    steps, problem = readable_steps(f)
+    if problem is None:
+        return None
+    return (f"particles.h5part: {problem} (a process killed while writing a snapshot); the report reads the "
+            f"{len(steps)} steps that open; `python -m coupler.output.repair {f}` rewrites the file with them, "
+            "for ParaView")
+
+
 def _scene_of(ds) -> dict:
     try:
         return json.loads(ds.attrs.get("scene", "{}"))
@@ -370,18 +386,19 @@ def _plot_drift(dirs, out: Path, lines: list) -> None:
 
 
 def _plot_displacement(d: Path, out: Path, lines: list) -> None:
-    from coupler.output.h5part import count_steps, read_step
+    from coupler.output.h5part import read_step, readable_steps
 
     f = d / "particles.h5part"
-    if not _current(f) or count_steps(f) < 2:
+    steps = readable_steps(f)[0] if _current(f) else []
+    if len(steps) < 2:
         return
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    first = read_step(f, 0)
-    last = read_step(f, count_steps(f) - 1)
+    first = read_step(f, steps[0])
+    last = read_step(f, steps[-1])
     x0 = dict(zip(first["id"].tolist(), first["x"].tolist()))
     move = last["type"] != 1
     disp = np.array([last["x"][i] - x0.get(int(last["id"][i]), np.nan) for i in np.flatnonzero(move)])
@@ -563,6 +580,9 @@ def make_report(dirs: list[Path], out: Path) -> list[str]:
         broken = unreadable_outputs(d)
         if broken:
             lines.append(f"{d}: ignored {', '.join(broken)}: not readable (empty or truncated)")
+        damaged = damaged_particles(d)
+        if damaged:
+            lines.append(f"{d}: {damaged}")
         if (d / "run_info.json").exists() and not _run_info_ok(d):
             lines.append(f"{d}: ignored run_info.json: not readable JSON")
         stale = stale_outputs(d)

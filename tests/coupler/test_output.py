@@ -1,8 +1,11 @@
 """Output files: readable by xarray after every record, CF attributes, H5Part layout."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import h5py
 import numpy as np
+import pytest
 import xarray as xr
 
 from coupler.output import H5PartWriter, TimeSeriesFile
@@ -79,3 +82,65 @@ def test_a_reader_holding_the_file_does_not_stop_the_writer(tmp_path):
         reader.wait()
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         np.testing.assert_array_equal(ds["dt"].values, [1.0, 2.0])
+
+
+KILLED = sorted((Path(__file__).parents[1] / "data").glob("h5part_killed_mid_write_*.h5part"))
+
+
+@pytest.mark.parametrize("path", KILLED, ids=[p.stem for p in KILLED])
+def test_a_particles_file_a_kill_left_damaged_reads_to_the_damage(path, tmp_path):
+    """Files a SIGKILL left damaged mid-write (tests/data/README.md): listing the steps
+    failed (or the newest step did not open), and count_steps, the drift's snapshot list and
+    the report raised. Every step before the damage reads by name, with its time."""
+    from coupler.drift import _snapshots
+    from coupler.output.h5part import readable_steps
+
+    readable, problem = readable_steps(path)
+    assert len(readable) >= 2 and problem is not None
+    assert count_steps(path) == len(readable)
+    steps, times = _snapshots(path)
+    assert steps == readable
+    np.testing.assert_allclose(times, 0.1 * np.array(readable))
+    for k in readable:
+        s = read_step(path, k)
+        assert s["x"].shape == (40,) and s["time"] == pytest.approx(0.1 * k)
+
+
+@pytest.mark.parametrize("path", KILLED, ids=[p.stem for p in KILLED])
+def test_a_damaged_particles_file_is_rewritten_by_repair_and_by_a_restart(path, tmp_path, capsys):
+    """`python -m coupler.output.repair` keeps every readable step; a restart's truncate
+    keeps the checkpoint's count (deleting the damaged step itself failed); both leave a
+    file that lists whole in a fresh process (as ParaView reads it) and takes new steps."""
+    import shutil
+    import subprocess
+    import sys
+
+    from coupler.output import repair
+    from coupler.output.h5part import readable_steps
+
+    readable, _ = readable_steps(path)
+    n = len(readable)
+    fixed = tmp_path / "repaired.h5part"
+    shutil.copy(path, fixed)
+    assert repair.main([str(fixed)]) == 0
+    assert f"rewritten with its {n} readable steps" in capsys.readouterr().out
+    listed = subprocess.run([sys.executable, "-c", "import h5py, sys; print(len(list(h5py.File(sys.argv[1], 'r'))))",
+                             str(fixed)], capture_output=True, text=True)
+    assert listed.stdout.strip() == str(n), listed.stderr
+    assert readable_steps(fixed) == (list(range(n)), None)
+    np.testing.assert_allclose([read_step(fixed, i)["time"] for i in range(n)], 0.1 * np.array(readable))
+
+    restarted = tmp_path / "restarted.h5part"
+    shutil.copy(path, restarted)
+    H5PartWriter.resume = True
+    try:
+        w = H5PartWriter(restarted)
+    finally:
+        H5PartWriter.resume = False
+    w.n = readable[-1]               # the checkpoint's count: every readable step but the last
+    w.truncate()
+    assert w.n == n - 1
+    a = np.ones((40, 2))
+    w.write(9.9, a, a, a[:, 0], a[:, 0], np.arange(40), np.zeros(40, int))
+    assert readable_steps(restarted) == (list(range(n)), None)
+    np.testing.assert_array_equal(read_step(restarted, n - 1)["x"], 1.0)

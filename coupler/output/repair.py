@@ -1,0 +1,28 @@
+"""``python -m coupler.output.repair FILE``: rewrite a particles file that a process killed
+while writing it left damaged (``coupler.output.h5part.readable_steps``) with every step
+that still opens, for ParaView and VisIt, which list the file's steps and stop at the
+damage. The file is replaced through a new one renamed over it; one that is whole is left
+as it is."""
+from __future__ import annotations
+
+import sys
+
+from coupler.output.h5part import readable_steps, rebuild
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m coupler.output.repair FILE.h5part", file=sys.stderr)
+        return 2
+    steps, problem = readable_steps(args[0])
+    if problem is None:
+        print(f"{args[0]}: all {len(steps)} steps open; nothing to repair")
+        return 0
+    kept = rebuild(args[0])
+    print(f"{args[0]}: {problem}; rewritten with its {kept} readable steps")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
