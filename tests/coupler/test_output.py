@@ -87,6 +87,11 @@ def test_a_reader_holding_the_file_does_not_stop_the_writer(tmp_path):
 KILLED = sorted((Path(__file__).parents[1] / "data").glob("h5part_killed_mid_write_*.h5part"))
 
 
+def test_the_killed_writers_files_are_there():
+    """The parametrised tests below would pass on no file at all (tests/data/README.md)."""
+    assert [p.stem.rsplit("_", 1)[1] for p in KILLED] == ["index", "newest", "node"]
+
+
 @pytest.mark.parametrize("path", KILLED, ids=[p.stem for p in KILLED])
 def test_a_particles_file_a_kill_left_damaged_reads_to_the_damage(path, tmp_path):
     """Files a SIGKILL left damaged mid-write (tests/data/README.md): listing the steps
