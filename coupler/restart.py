@@ -154,12 +154,17 @@ def clear_for_fresh_run(directory: Path) -> str | None:
     info = run_status.read(directory)
     status = info.get("status")
     found = checkpoints(directory)
-    roles = tuple(sorted(found))
-    restartable = (roles in _HOW and bool(set.intersection(*(set(found[r]) for r in roles))))
+    # a --restart takes one of a run's role sets and ignores other roles' files beside it
+    # (a folder an MPI job and then a one-process run wrote before this check)
+    restartable = any(all(r in found for r in roles) and set.intersection(*(set(found[r]) for r in roles))
+                      for roles in _HOW)
     if status != "completed" and restartable:
         at = info.get("stopped_at_s")
-        when = (f" ({status}" + (f" at t = {at:g} s" if isinstance(at, (int, float)) else "") + ")"
-                if status else " (run_info.json gives no status)")
+        record = Path(directory) / run_status.FILE
+        when = (f" ({status}" + (f" at t = {at:g} s" if isinstance(at, (int, float)) else "") + ")" if status
+                else " (the folder has no run_info.json)" if not record.exists()
+                else " (its run_info.json does not read)" if not info
+                else " (its run_info.json gives no status)")
         raise SceneError("--out", str(directory),
                          f"a folder without an unfinished run's checkpoints: it holds {len(files)} of a run that "
                          f"did not complete{when}. Continue that run with --restart {directory}, or start afresh "

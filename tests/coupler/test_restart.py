@@ -388,3 +388,40 @@ def test_a_fresh_run_over_checkpoints_no_restart_can_use_deletes_them(tmp_path, 
     assert "of an earlier run that no restart can continue" in capsys.readouterr().err
     assert sorted(p.name for p in out.glob("checkpoint_*.h5")) == [
         "checkpoint_inprocess_2.000000000.h5", "checkpoint_inprocess_3.000000000.h5"]
+
+
+def test_a_fresh_run_keeps_an_unfinished_runs_checkpoints_beside_another_roles(tmp_path):
+    """A folder used by an MPI job and then, before session 37's check, by a one-process run
+    that was interrupted holds both runs' checkpoints. `--restart` continues the one-process
+    run (its role alone shares a time); the roles together are not one of a run's role sets,
+    and a fresh run deleted them all, saying no restart could continue them."""
+    import json
+
+    from coupler.restart import checkpoints, clear_for_fresh_run
+    from coupler.schema import SceneError
+
+    out = tmp_path / "mixed"
+    out.mkdir()
+    for name in ("farfield_3.000000000", "sph_3.000000000", "inprocess_1.000000000", "inprocess_2.000000000"):
+        (out / f"checkpoint_{name}.h5").write_bytes(b"x")
+    (out / "run_info.json").write_text(json.dumps({"status": "interrupted", "stopped_at_s": 2.5}))
+    assert sorted(checkpoints(out)["inprocess"]) == ["1.000000000", "2.000000000"]   # what --restart takes
+    with pytest.raises(SceneError, match="holds 4 of a run that did not complete"):
+        clear_for_fresh_run(out)
+    assert len(list(out.glob("checkpoint_*.h5"))) == 4
+
+
+def test_a_fresh_run_names_a_missing_run_info_json(tmp_path):
+    """Checkpoints without run_info.json (copied in, or a run of an older version): the
+    refusal said that run_info.json "gives no status", as if it were there."""
+    from coupler.restart import clear_for_fresh_run
+    from coupler.schema import SceneError
+
+    out = tmp_path / "bare"
+    out.mkdir()
+    (out / "checkpoint_inprocess_1.000000000.h5").write_bytes(b"x")
+    with pytest.raises(SceneError, match=r"did not complete \(the folder has no run_info.json\)"):
+        clear_for_fresh_run(out)
+    (out / "run_info.json").write_text("{not json")
+    with pytest.raises(SceneError, match=r"did not complete \(its run_info.json does not read\)"):
+        clear_for_fresh_run(out)
