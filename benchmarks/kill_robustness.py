@@ -70,12 +70,19 @@ def readable(kind: str, path: Path) -> tuple[bool, int, str]:
             with xr.open_dataset(path, engine="h5netcdf") as ds:
                 ds["eta"].values
                 return True, int(ds.sizes["time"]), ""
-        from coupler.output.h5part import count_steps, read_step
+        import h5py
 
-        n = count_steps(path)
-        for k in range(n):
-            read_step(path, k)
-        return True, n, ""
+        # strictly, as ParaView lists and reads it: coupler.output.h5part's count_steps and
+        # read_step pass over a damaged listing or step (readable_steps), so they would count
+        # the files this measures as whole
+        with h5py.File(path, "r") as f:
+            names = [k for k in f if k.startswith("Step#")]
+            for k in names:
+                g = f[k]
+                float(g.attrs["TimeValue"])
+                for name in g:
+                    g[name][()]
+        return True, len(names), ""
     except Exception as exc:   # noqa: BLE001 - any failure to read is the measurement
         return False, 0, f"{type(exc).__name__}: {str(exc)[:120]}"
 

@@ -112,6 +112,15 @@ def test_a_particles_file_a_kill_left_damaged_reads_to_the_damage(path, tmp_path
 
 
 @pytest.mark.parametrize("path", KILLED, ids=[p.stem for p in KILLED])
+def test_the_kill_benchmark_counts_a_damaged_file_as_unreadable(path):
+    """benchmarks/kill_robustness.py read the file back with count_steps and read_step, which
+    now pass over the damage: two of the three kinds it found counted as readable."""
+    from benchmarks.kill_robustness import readable
+
+    assert readable("h5part", path)[0] is False
+
+
+@pytest.mark.parametrize("path", KILLED, ids=[p.stem for p in KILLED])
 def test_a_damaged_particles_file_is_rewritten_by_repair_and_by_a_restart(path, tmp_path, capsys):
     """`python -m coupler.output.repair` keeps every readable step; a restart's truncate
     keeps the checkpoint's count (deleting the damaged step itself failed); both leave a
