@@ -15,7 +15,11 @@ def main(argv: list[str] | None = None) -> int:
     if len(args) != 1:
         print("usage: python -m coupler.output.repair FILE.h5part", file=sys.stderr)
         return 2
-    steps, problem = readable_steps(args[0])
+    try:
+        steps, problem = readable_steps(args[0])
+    except OSError as exc:   # empty (killed while created), missing, not HDF5: no step to keep
+        print(f"{args[0]}: does not open as HDF5 ({exc}); nothing to repair from", file=sys.stderr)
+        return 1
     if problem is None:
         print(f"{args[0]}: all {len(steps)} steps open; nothing to repair")
         return 0

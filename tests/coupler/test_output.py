@@ -158,3 +158,16 @@ def test_a_damaged_particles_file_is_rewritten_by_repair_and_by_a_restart(path, 
     w.write(9.9, a, a, a[:, 0], a[:, 0], np.arange(40), np.zeros(40, int))
     assert readable_steps(restarted) == (list(range(n)), None)
     np.testing.assert_array_equal(read_step(restarted, n - 1)["x"], 1.0)
+
+
+def test_repair_says_why_a_file_it_cannot_open_is_not_repaired(tmp_path, capsys):
+    """An empty file (a process killed while creating it), a missing one or one that is not
+    HDF5: `python -m coupler.output.repair` stopped with a traceback; now one line, exit 1."""
+    from coupler.output import repair
+
+    empty = tmp_path / "particles.h5part"
+    empty.write_bytes(b"")
+    for path in (empty, tmp_path / "missing.h5part"):
+        assert repair.main([str(path)]) == 1
+        err = capsys.readouterr().err
+        assert err.startswith(f"{path}: does not open as HDF5") and "nothing to repair from" in err
