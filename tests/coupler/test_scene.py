@@ -429,3 +429,14 @@ def test_a_far_field_too_long_is_refused_naming_the_part_that_makes_it_so(sectio
     with pytest.raises(SceneError) as info:
         scene_from_dict(data)
     assert info.value.key == f"{section}.{key}" and "a far field at most 1e+06 m long" in str(info.value)
+
+
+def test_a_periodic_far_field_too_long_names_the_wave():
+    """A periodic far field without farfield.length is one wavelength long: an absurd period
+    was refused naming `farfield.length = None`, a key the scene left out."""
+    data = _bundled("farfield_stokes2")
+    data["farfield"]["boundary"] = "periodic"
+    data["wave"].update(period=1e23, theory="airy")
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(data)
+    assert info.value.key == "wave.period" and "a far field at most 1e+06 m long" in str(info.value)
