@@ -121,7 +121,7 @@ def damaged_particles(d: Path) -> str | None:
     from coupler.output.h5part import readable_steps
 
     f = d / "particles.h5part"
-    if not f.exists() or f.name in unreadable_outputs(d):
+    if not _current(f):   # missing, unreadable or another scene's: said and skipped elsewhere
         return None
     steps, problem = readable_steps(f)
     if problem is None:

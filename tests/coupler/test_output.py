@@ -171,3 +171,18 @@ def test_repair_says_why_a_file_it_cannot_open_is_not_repaired(tmp_path, capsys)
         assert repair.main([str(path)]) == 1
         err = capsys.readouterr().err
         assert err.startswith(f"{path}: does not open as HDF5") and "nothing to repair from" in err
+
+
+def test_the_report_says_nothing_of_the_damage_in_another_scenes_particles_file(tmp_path):
+    """A damaged particles.h5part that another scene left in the folder is named and skipped as
+    stale (report.stale_outputs); the damage line said the report read its steps."""
+    import json
+    import shutil
+
+    from coupler.report import damaged_particles, stale_outputs
+
+    shutil.copy(KILLED[1], tmp_path / "particles.h5part")      # scene_sha256 = 0...0
+    assert "Step#10 does not open" in damaged_particles(tmp_path)
+    (tmp_path / "run_info.json").write_text(json.dumps({"status": "completed", "scene_sha256": "1" * 64}))
+    assert stale_outputs(tmp_path) == ["particles.h5part"]
+    assert damaged_particles(tmp_path) is None
