@@ -180,14 +180,23 @@ def rebuild(path: str | Path, below: int | None = None) -> int:
     default), renumbered Step#0.. in order (readers such as ParaView's take Step#0 to
     Step#N-1), and its attributes, through a new file renamed over it (never half a
     file); returns the number of steps kept."""
+    from coupler.output.space import ensure_space
+
     path = Path(path)
     steps = [k for k in readable_steps(path)[0] if below is None or k < below]
     tmp = path.with_name(path.name + ".rebuild")
-    with h5py.File(path, "r") as src, h5py.File(tmp, "w") as dst:
-        _open_step(src, 0)   # a damaged index fails its first lookup (see there)
-        for k, v in src.attrs.items():
-            dst.attrs[k] = v
-        for i, k in enumerate(steps):
-            src.copy(src[f"Step#{k}"], dst, name=f"Step#{i}")
+    # the copy needs the file's size again: on a full disk say so (DiskFullError) rather than
+    # fail inside the copy and leave the part copied beside the file
+    ensure_space(path.parent, path.stat().st_size, f"a rewrite of {path.name}")
+    try:
+        with h5py.File(path, "r") as src, h5py.File(tmp, "w") as dst:
+            _open_step(src, 0)   # a damaged index fails its first lookup (see there)
+            for k, v in src.attrs.items():
+                dst.attrs[k] = v
+            for i, k in enumerate(steps):
+                src.copy(src[f"Step#{k}"], dst, name=f"Step#{i}")
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     tmp.replace(path)
     return len(steps)

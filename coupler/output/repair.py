@@ -23,7 +23,13 @@ def main(argv: list[str] | None = None) -> int:
     if problem is None:
         print(f"{args[0]}: all {len(steps)} steps open; nothing to repair")
         return 0
-    kept = rebuild(args[0])
+    from coupler.output.space import DiskFullError
+
+    try:
+        kept = rebuild(args[0])
+    except DiskFullError as exc:
+        print(f"{args[0]}: {problem}; not rewritten: {exc}", file=sys.stderr)
+        return 1
     print(f"{args[0]}: {problem}; rewritten with its {kept} readable steps")
     return 0
 

@@ -186,3 +186,25 @@ def test_the_report_says_nothing_of_the_damage_in_another_scenes_particles_file(
     (tmp_path / "run_info.json").write_text(json.dumps({"status": "completed", "scene_sha256": "1" * 64}))
     assert stale_outputs(tmp_path) == ["particles.h5part"]
     assert damaged_particles(tmp_path) is None
+
+
+def test_rewriting_a_damaged_file_on_a_full_disk_stops_with_the_disk_full_error(tmp_path, monkeypatch):
+    """rebuild (a restart's truncate, repair) copies the file: on a full disk it failed inside
+    the copy with h5py's error and left the part it had copied beside the file. Now
+    DiskFullError, naming the rewrite, before it starts, the file as it was; repair says it
+    in a line (exit 1)."""
+    import shutil
+
+    from coupler.output import space
+    from coupler.output.h5part import rebuild
+
+    path = tmp_path / "particles.h5part"
+    shutil.copy(KILLED[1], path)
+    before = path.read_bytes()
+    monkeypatch.setattr(space, "free_bytes", lambda folder: 0)
+    with pytest.raises(space.DiskFullError, match="a rewrite of particles.h5part"):
+        rebuild(path)
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["particles.h5part"]
+    from coupler.output import repair
+
+    assert repair.main([str(path)]) == 1 and path.read_bytes() == before
