@@ -131,12 +131,28 @@ def _open_step(f, n: int, tries: int = 2) -> tuple[str | None, str | None]:
 PROBE_PAST = 16
 
 
+#: readable_steps' answers by (path, modification time, size): it opens every step, about
+#: 1.5 ms each (3 s for 2000 steps; session 37's review), and a report asks four times
+_READABLE_CACHE: dict[tuple, tuple[list[int], str | None]] = {}
+
+
 def readable_steps(path: str | Path) -> tuple[list[int], str | None]:
     """The numbers of the snapshots that open, looked up by name, and what is wrong with
     the file when something is (steps that do not open, a root group whose listing or
     first lookup fails); None when nothing is (module docstring: a kill during a write).
     A damaged listing also hides steps written after the damage: those names are probed
-    up to :data:`PROBE_PAST` past the last that opened."""
+    up to :data:`PROBE_PAST` past the last that opened. Remembered until the file changes."""
+    st = Path(path).stat()
+    key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _READABLE_CACHE:
+        if len(_READABLE_CACHE) > 16:
+            _READABLE_CACHE.clear()
+        _READABLE_CACHE[key] = _readable_steps(path)
+    steps, problem = _READABLE_CACHE[key]
+    return list(steps), problem
+
+
+def _readable_steps(path: str | Path) -> tuple[list[int], str | None]:
     with h5py.File(path, "r") as f:
         _, first_failed = _open_step(f, 0)          # a damaged index fails the first lookup only
         try:
