@@ -187,6 +187,8 @@ def _main(argv: list[str] | None) -> int:
                      "can give; `wavecouple check SCENE` prints its memory estimate", EXIT_STOPPED)
     except (KeyboardInterrupt, Exception) as exc:   # before the time loop (loading, advice,
         stop = interruption(exc)   # building); the loop itself reports the time it stopped at
+        if stop is None and type(exc).__name__ == "DiskFullError":   # a restart rewriting a damaged file
+            return _fail(f"{exc} (while starting up, before the time loop)", EXIT_STOPPED)
         if stop is None:
             raise
         code, what = stop

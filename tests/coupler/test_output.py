@@ -208,3 +208,22 @@ def test_rewriting_a_damaged_file_on_a_full_disk_stops_with_the_disk_full_error(
     from coupler.output import repair
 
     assert repair.main([str(path)]) == 1 and path.read_bytes() == before
+
+
+def test_a_full_disk_while_starting_up_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys):
+    """A restart rewrites a damaged particles file before its time loop (H5PartWriter.truncate);
+    a full disk there raised DiskFullError through the CLI as a traceback (cli._main re-raised
+    startup errors). Now one line and exit 3, as a full disk in the loop."""
+    from pathlib import Path as P
+
+    from coupler import cli
+    from coupler.output.space import DiskFullError
+
+    def full(*a, **k):
+        raise DiskFullError("too little free space for a rewrite of particles.h5part")
+
+    monkeypatch.setattr(cli, "_run_scene", full)
+    scene = P(__file__).parents[2] / "configs" / "farfield_streamfunction.toml"
+    assert cli.main(["run", str(scene), "--out", str(tmp_path / "o"), "--quiet"]) == 3
+    err = capsys.readouterr().err
+    assert "too little free space for a rewrite of particles.h5part" in err and "Traceback" not in err
