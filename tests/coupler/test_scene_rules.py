@@ -47,9 +47,10 @@ REFUSED = [
     ("coupled_stokes2", ["bathymetry.x=[0.0,10.0,12.0,40.0]", "bathymetry.h=[1.0,1.0,0.6,0.6]"], "bathymetry.h"),
     ("coupled_stokes2", ["bathymetry.x=[0.0,13.0,40.0]", "bathymetry.h=[1.0,1.0,0.9]"], "bathymetry.h"),
     # session 36's sweep: a far field added to an analytic-source scene, sized past the inlet's
-    # rule position (no [coupling]): AttributeError naming the key's value instead of a refusal
-    ("stokes2_deep", ["farfield.absorption_zone=1e6"], "coupling.inlet_x"),
-    ("stokes2_intermediate", ["farfield.generation_zone=1e6"], "coupling.inlet_x"),
+    # rule position (no [coupling]): AttributeError naming the key's value instead of a refusal;
+    # then refused naming coupling.inlet_x (None: unset), a bystander, until session 37's length_key
+    ("stokes2_deep", ["farfield.absorption_zone=1e6"], "farfield.absorption_zone"),
+    ("stokes2_intermediate", ["farfield.generation_zone=1e6"], "farfield.generation_zone"),
     # ... and with a [bathymetry] the flat-bed rule built the interface grid before the rule that
     # bounds its spacing and levels: OverflowError at 5e-324, ValueError (array too large) at
     # 1e-300 or 1e300 levels, and 1e9 levels allocated for minutes
@@ -141,15 +142,16 @@ def test_memory_refusal_names_boundary_layers():
     assert err is not None and err.key == "sph.boundary_layers"
 
 
-def test_memory_refusal_names_an_unset_inlet_x_without_coupling():
+def test_memory_refusal_of_a_far_field_beside_an_analytic_inlet_names_the_zone():
     """A far field added to an analytic-source scene takes the inlet's position by rule; the
     memory refusal named coupling.inlet_x and then failed reading it from the absent
-    [coupling] section (AttributeError, session 36's sweep): the value is None, unset."""
+    [coupling] section (AttributeError, session 36's sweep), then named it with the value
+    None. The zone the scene set is what makes the far field large (session 37)."""
     from coupler.cost import memory_refusal
 
     scene = load_scene(CONFIGS / "stokes2_deep.toml", ["farfield.absorption_zone=1e5"])
     err = memory_refusal(scene, available_mb=1000.0)
-    assert err is not None and err.key == "coupling.inlet_x" and err.value is None
+    assert err is not None and err.key == "farfield.absorption_zone" and err.value == 1e5
     assert "far field" in str(err)
 
 
