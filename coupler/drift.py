@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coupler.output.h5part import open_particles
+from coupler.output.h5part import open_particles, readable_steps
 from sph.particles import BUFFER
 
 
@@ -62,8 +62,6 @@ def group_velocity(wave) -> float:
 def _snapshots(path):
     """The steps that open (by name: a kill can leave the file's listing or its newest
     step damaged, ``coupler.output.h5part.readable_steps``) and their times."""
-    from coupler.output.h5part import readable_steps
-
     steps = readable_steps(path)[0]
     with open_particles(path) as f:
         times = np.array([f[f"Step#{n}"].attrs["TimeValue"] for n in steps])

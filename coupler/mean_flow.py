@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coupler.output.h5part import open_particles
+from coupler.output.h5part import open_particles, readable_steps
 from sph.particles import FLUID
 
 
@@ -45,8 +45,6 @@ def mean_current_profile(h5part: str | Path, x_range: tuple[float, float], z_top
     edges = np.linspace(0.0, z_top, n_bins + 1)
     span = periods_per_window * period
     sums: dict[int, list] = {}
-    from coupler.output.h5part import readable_steps
-
     steps = readable_steps(h5part)[0]   # by name: a kill can leave the file's listing damaged
     with open_particles(h5part) as f:
         for n in steps:

@@ -275,12 +275,12 @@ def length_key(scene: Scene, with_wavelength: bool = True) -> str:
     wavelengths: a longer wave does not make more of them)."""
     lay, ff = scene.farfield_layout(), scene.farfield
     wave_key = "wave.period" if scene.wave.period is not None else "wave.wavelength"
+    key = sizing_key(lay["sized_by"])
     if ff.length is None and ff.boundary == "periodic":
         return wave_key                          # one wavelength long
     if ff.length is not None:
-        return sizing_key(lay["sized_by"])
+        return key
     L = lay["wavelength"]
-    key = sizing_key(lay["sized_by"])
     gen_key = "farfield.generation_zone" if ff.generation_zone is not None else wave_key
     parts = [(lay["absorption"], "farfield.absorption_zone" if ff.absorption_zone is not None else wave_key)]
     if key == "bathymetry.x":

@@ -8,9 +8,9 @@ A process killed outright (SIGKILL, a node failure) while it writes a snapshot c
 HDF5's metadata half written (``benchmarks/kill_robustness.py``: 4 of 200 kills of a
 process that only writes): the newest step does not open, or the root group's listing
 fails ("free block size is zero") while every earlier step still opens by its name. The
-readers here therefore find steps by name, Step#0, Step#1, ..., up to the first that is
-missing or does not open (:func:`readable_steps`); a restart rewrites a damaged file with
-the steps its checkpoint counts (:meth:`H5PartWriter.truncate`), and
+readers here therefore look steps up by name, Step#0, Step#1, ..., and take every one that
+opens (:func:`readable_steps`); a restart rewrites a damaged file with the readable steps
+below its checkpoint's count (:meth:`H5PartWriter.truncate`), and
 ``python -m coupler.output.repair FILE`` does so with every readable step (for
 ParaView and VisIt, which list the root group).
 """
@@ -205,8 +205,7 @@ def rebuild(path: str | Path, below: int | None = None) -> int:
     # fail inside the copy and leave the part copied beside the file
     ensure_space(path.parent, path.stat().st_size, f"a rewrite of {path.name}")
     try:
-        with h5py.File(path, "r") as src, h5py.File(tmp, "w") as dst:
-            _open_step(src, 0)   # a damaged index fails its first lookup (see there)
+        with open_particles(path) as src, h5py.File(tmp, "w") as dst:
             for k, v in src.attrs.items():
                 dst.attrs[k] = v
             for i, k in enumerate(steps):
