@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 
+from coupler.exit_codes import EXIT_BAD_INPUT, EXIT_STOPPED
 from coupler.output.h5part import readable_steps, rebuild
 
 
@@ -14,12 +15,12 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:
         print("usage: python -m coupler.output.repair FILE.h5part", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     try:
         steps, problem = readable_steps(args[0])
     except OSError as exc:   # empty (killed while created), missing, not HDF5: no step to keep
         print(f"{args[0]}: does not open as HDF5 ({exc}); nothing to repair from", file=sys.stderr)
-        return 1
+        return EXIT_BAD_INPUT
     if problem is None:
         print(f"{args[0]}: all {len(steps)} steps open; nothing to repair")
         return 0
@@ -29,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
         kept = rebuild(args[0])
     except DiskFullError as exc:
         print(f"{args[0]}: {problem}; not rewritten: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_STOPPED   # a full disk, as a run's
     print(f"{args[0]}: {problem}; rewritten with its {kept} readable steps")
     return 0
 

@@ -162,13 +162,14 @@ def test_a_damaged_particles_file_is_rewritten_by_repair_and_by_a_restart(path, 
 
 def test_repair_says_why_a_file_it_cannot_open_is_not_repaired(tmp_path, capsys):
     """An empty file (a process killed while creating it), a missing one or one that is not
-    HDF5: `python -m coupler.output.repair` stopped with a traceback; now one line, exit 1."""
+    HDF5: `python -m coupler.output.repair` stopped with a traceback; now one line, exit 2 (bad
+    input, as the CLI's)."""
     from coupler.output import repair
 
     empty = tmp_path / "particles.h5part"
     empty.write_bytes(b"")
     for path in (empty, tmp_path / "missing.h5part"):
-        assert repair.main([str(path)]) == 1
+        assert repair.main([str(path)]) == 2
         err = capsys.readouterr().err
         assert err.startswith(f"{path}: does not open as HDF5") and "nothing to repair from" in err
 
@@ -192,7 +193,7 @@ def test_rewriting_a_damaged_file_on_a_full_disk_stops_with_the_disk_full_error(
     """rebuild (a restart's truncate, repair) copies the file: on a full disk it failed inside
     the copy with h5py's error and left the part it had copied beside the file. Now
     DiskFullError, naming the rewrite, before it starts, the file as it was; repair says it
-    in a line (exit 1)."""
+    in a line (exit 3, a full disk as a run's)."""
     import shutil
 
     from coupler.output import space
@@ -207,7 +208,7 @@ def test_rewriting_a_damaged_file_on_a_full_disk_stops_with_the_disk_full_error(
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["particles.h5part"]
     from coupler.output import repair
 
-    assert repair.main([str(path)]) == 1 and path.read_bytes() == before
+    assert repair.main([str(path)]) == 3 and path.read_bytes() == before   # a full disk, as a run's
 
 
 def test_a_full_disk_while_starting_up_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys):
