@@ -438,6 +438,22 @@ def cmd_run(args) -> int:
     return _run_scene(scene, out, progress, restart=args.restart, quiet=args.quiet)
 
 
+def _create_output_folder_on_every_rank(out: Path, key: str, comm) -> None:
+    """:func:`create_output_folder` on every rank (mkdir with exist_ok), and every rank learns
+    whether any failed: a rank whose folder cannot be created (a node that does not see the
+    path) raises on every rank with that rank's reason, so that no rank goes on to wait for it
+    in a collective it never reaches (rank 0 used to wait in :func:`_fresh_folder`'s broadcast
+    until the launcher was killed)."""
+    reason = None
+    try:
+        create_output_folder(out, key)
+    except SceneError as exc:
+        reason = (exc.key, exc.value, f"{exc.allowed}, on every rank of the job; rank {comm.Get_rank()} could not")
+    failed = [r for r in comm.allgather(reason) if r is not None]
+    if failed:
+        raise SceneError(*failed[0])
+
+
 def _fresh_folder(out: Path, args, comm=None) -> None:
     """A fresh run's folder (``--restart`` absent): an earlier run's checkpoints there are
     deleted when that run completed and refused when it did not
@@ -508,10 +524,9 @@ def _run_mpi(scene, out, progress, args) -> int:
                      "when started without mpiexec", EXIT_BAD_INPUT)
     from coupler.mpi_run import run_mpi
 
-    if comm.Get_size() == 2:
-        # every rank: mkdir with exist_ok; a third rank is refused by run_mpi
-        create_output_folder(out, "--out" if args.restart is None else "--restart")
+    if comm.Get_size() == 2:   # a third rank is refused by run_mpi
         try:
+            _create_output_folder_on_every_rank(out, "--out" if args.restart is None else "--restart", comm)
             _fresh_folder(out, args, comm)
         except SceneError as exc:   # rank 0 says it, once
             return _fail(str(exc), EXIT_BAD_INPUT) if comm.Get_rank() == 0 else EXIT_BAD_INPUT

@@ -385,6 +385,27 @@ def test_mpi_job_refuses_a_track_id_beyond_its_particles_and_exits_2(tmp_path):
 
 
 @pytest.mark.mpi
+def test_an_output_folder_that_one_rank_cannot_create_refuses_the_job_on_both(tmp_path):
+    """Rank 1 cannot create --out (injected: tests/coupler/mpi_scripts/folder_error.py), rank 0
+    can. Rank 0 used to go on into the fresh-folder broadcast and wait there for rank 1, which
+    had exited: the job hung until the launcher was killed. Both ranks must now exit 2 with one
+    message naming --out and the rank, within seconds."""
+    script = ROOT / "tests" / "coupler" / "mpi_scripts" / "folder_error.py"
+    cmd = [str(BIN / "mpiexec"), "-n", "2", sys.executable, str(script), str(SCENE), "--out",
+           str(tmp_path / "o"), "--set", "coupling.transport=mpi"] + QUICK
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=90)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the job hung: rank 0 waited for the rank whose folder could not be created")
+    assert r.returncode == 2, r.stdout[-2000:] + r.stderr[-3000:]
+    expected = ("option '--out' = '" + str(tmp_path / "o") + "' is not allowed: a folder that can be created "
+                "(injected by the test), on every rank of the job; rank 1 could not")
+    assert r.stderr.count(expected) == 1, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr and "BAD TERMINATION" not in r.stdout + r.stderr
+    assert not list((tmp_path / "o").glob("*"))   # rank 0 made the folder, nobody wrote in it
+
+
+@pytest.mark.mpi
 @pytest.mark.parametrize("failure, code", [("refuse", 2), ("crash", 3)])
 def test_an_sph_rank_failing_as_it_builds_stops_the_far_field_with_its_code(tmp_path, failure, code):
     """The SPH rank fails before its first step (injected: tests/coupler/mpi_scripts/
