@@ -438,17 +438,44 @@ def cmd_run(args) -> int:
     return _run_scene(scene, out, progress, restart=args.restart, quiet=args.quiet)
 
 
+#: how long a rank of an MPI job waits for the other at the job's start (s), as for the handshake
+START_MEETING_TIMEOUT_S = 120.0
+
+
+class PeerMissing(RuntimeError):
+    """The other rank of an MPI job did not reach the job's start."""
+
+
+def _meet_every_rank(comm, timeout_s: float) -> None:
+    """A barrier polled with a timeout: a rank that stopped before the job's first collective
+    (a scene file or folder one node cannot read, refused there alone) would otherwise leave
+    the other waiting in it for ever."""
+    import time
+
+    request = comm.Ibarrier()
+    t0 = time.perf_counter()
+    delay = 1e-3
+    while not request.Test():
+        if time.perf_counter() - t0 > timeout_s:
+            raise PeerMissing(f"the other rank did not reach the start of the job within {timeout_s:.0f} s: it "
+                              f"stopped before it (its message says why) or is that slow to start")
+        time.sleep(delay)
+        delay = min(2 * delay, 0.05)
+
+
 def _create_output_folder_on_every_rank(out: Path, key: str, comm) -> None:
     """:func:`create_output_folder` on every rank (mkdir with exist_ok), and every rank learns
     whether any failed: a rank whose folder cannot be created (a node that does not see the
     path) raises on every rank with that rank's reason, so that no rank goes on to wait for it
     in a collective it never reaches (rank 0 used to wait in :func:`_fresh_folder`'s broadcast
-    until the launcher was killed)."""
+    until the launcher was killed). The ranks first meet with a timeout
+    (:func:`_meet_every_rank`), for a rank that stopped earlier still."""
     reason = None
     try:
         create_output_folder(out, key)
     except SceneError as exc:
         reason = (exc.key, exc.value, f"{exc.allowed}, on every rank of the job; rank {comm.Get_rank()} could not")
+    _meet_every_rank(comm, START_MEETING_TIMEOUT_S)
     failed = [r for r in comm.allgather(reason) if r is not None]
     if failed:
         raise SceneError(*failed[0])
@@ -530,6 +557,8 @@ def _run_mpi(scene, out, progress, args) -> int:
             _fresh_folder(out, args, comm)
         except SceneError as exc:   # rank 0 says it, once
             return _fail(str(exc), EXIT_BAD_INPUT) if comm.Get_rank() == 0 else EXIT_BAD_INPUT
+        except PeerMissing as exc:   # only a rank that got here says it
+            return _fail(f"rank {comm.Get_rank()}: {exc}", EXIT_STOPPED)
         if comm.Get_rank() == 0:   # what is built and the advice, once, as a run in one process prints them
             from coupler.build import advice, plan
 

@@ -384,25 +384,42 @@ def test_mpi_job_refuses_a_track_id_beyond_its_particles_and_exits_2(tmp_path):
     assert "Traceback" not in r.stderr and not (tmp_path / "o").exists()
 
 
+def _one_rank_cannot(what: str, tmp_path):
+    script = ROOT / "tests" / "coupler" / "mpi_scripts" / "folder_error.py"
+    cmd = [str(BIN / "mpiexec"), "-n", "2", sys.executable, str(script), what, str(SCENE), "--out",
+           str(tmp_path / "o"), "--set", "coupling.transport=mpi"] + QUICK
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=90)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the job hung: rank 0 waited for the rank that had stopped")
+
+
 @pytest.mark.mpi
 def test_an_output_folder_that_one_rank_cannot_create_refuses_the_job_on_both(tmp_path):
     """Rank 1 cannot create --out (injected: tests/coupler/mpi_scripts/folder_error.py), rank 0
     can. Rank 0 used to go on into the fresh-folder broadcast and wait there for rank 1, which
     had exited: the job hung until the launcher was killed. Both ranks must now exit 2 with one
     message naming --out and the rank, within seconds."""
-    script = ROOT / "tests" / "coupler" / "mpi_scripts" / "folder_error.py"
-    cmd = [str(BIN / "mpiexec"), "-n", "2", sys.executable, str(script), str(SCENE), "--out",
-           str(tmp_path / "o"), "--set", "coupling.transport=mpi"] + QUICK
-    try:
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=90)
-    except subprocess.TimeoutExpired:
-        pytest.fail("the job hung: rank 0 waited for the rank whose folder could not be created")
+    r = _one_rank_cannot("folder", tmp_path)
     assert r.returncode == 2, r.stdout[-2000:] + r.stderr[-3000:]
     expected = ("option '--out' = '" + str(tmp_path / "o") + "' is not allowed: a folder that can be created "
                 "(injected by the test), on every rank of the job; rank 1 could not")
     assert r.stderr.count(expected) == 1, r.stderr[-3000:]
     assert "Traceback" not in r.stderr and "BAD TERMINATION" not in r.stdout + r.stderr
     assert not list((tmp_path / "o").glob("*"))   # rank 0 made the folder, nobody wrote in it
+
+
+@pytest.mark.mpi
+def test_a_rank_that_stops_before_the_job_starts_does_not_leave_the_other_waiting(tmp_path):
+    """Rank 1 is refused while it loads the scene (injected), before any collective; rank 0
+    used to wait for it for ever at the job's first collective. It now stops at the meeting's
+    timeout (5 s in the script) with exit 3, saying the other rank did not come."""
+    r = _one_rank_cannot("scene", tmp_path)
+    assert r.returncode != 0, r.stderr[-3000:]
+    assert "scene file that can be read (injected by the test)" in r.stderr   # rank 1's own message
+    assert ("wavecouple: rank 0: the other rank did not reach the start of the job within 5 s: it stopped "
+            "before it (its message says why)") in r.stderr, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr and "BAD TERMINATION" not in r.stdout + r.stderr
 
 
 @pytest.mark.mpi
