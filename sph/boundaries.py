@@ -18,6 +18,10 @@ at g are found with the first-order (Liu & Liu 2006) corrected SPH interpolation
 and extrapolated to the particle: rho_a = rho_g + (r_a - r_g) . grad rho_g. Where the
 matrix is near singular (det < 1e-3) the Shepard value sum V rho W / sum V W is used;
 with no fluid near the ghost rho_a = rho0. Boundary velocity is the wall's (zero).
+DualSPHysics (JSphCpu_mdbc.cpp) takes the first-order value where |det| >= 1e-3, so the two
+differ only at det <= -1e-3, which no sampled wall evaluation reached (session 38,
+benchmarks/mdbc_determinant.py: 0 of 145,000 in a dam break with coefh 1.5, 0 of 264,000 with
+coefh 1, 0 of 338,000 on stokes2_intermediate at dp 0.04; 1.3-3.8 % had |det| < 1e-3).
 
 As with DBC, the wall density is then held at rho0 or above, so a wall never pulls fluid
 towards it. DualSPHysics (JSphCpu_mdbc.cpp) keeps the extrapolated value in its ghost pass
@@ -164,27 +168,40 @@ def ghost_density(pos, rho, mass, ptype, ghost, strip_start, lo, size, strips, n
     return out
 
 
+def moment_system(pos, rho, mass, use, ghost_xz, h, kernel_name):
+    """The corrected interpolation's 3x3 moment matrix A and right-hand side at one ghost
+    node (module docstring), in NumPy over the particles where the mask ``use`` is true
+    (the walls: fluid and buffer; an inlet's mirrored density: fluid); None where none lies
+    within the support."""
+    fl = use
+    d = ghost_xz - pos[fl]
+    r = np.hypot(d[:, 0], d[:, 1])
+    s = r < 2.0 * h
+    if not s.any():
+        return None
+    d, r, v, rb = d[s], r[s], (mass[fl] / rho[fl])[s], rho[fl][s]
+    w = kernels.kernel_w(kernel_name, r, h)
+    grad = kernels.kernel_f(kernel_name, r, h)[:, None] * d
+    grad[r < 1e-9] = 0.0
+    rel = -d
+    A = np.empty((3, 3))
+    A[0] = [np.sum(v * w), np.sum(v * rel[:, 0] * w), np.sum(v * rel[:, 1] * w)]
+    for k in range(2):
+        A[k + 1] = [np.sum(v * grad[:, k]), np.sum(v * rel[:, 0] * grad[:, k]), np.sum(v * rel[:, 1] * grad[:, k])]
+    rhs = np.array([np.sum(v * rb * w), np.sum(v * rb * grad[:, 0]), np.sum(v * rb * grad[:, 1])])
+    return A, rhs
+
+
 def ghost_density_reference(pos, rho, mass, ptype, ghost, h, kernel_name, rho0):
     """NumPy twin of :func:`ghost_density` (brute force over all fluid particles)."""
     out = rho.copy()
-    fl = ptype != BOUNDARY
-    pf, vf, rf = pos[fl], mass[fl] / rho[fl], rho[fl]
     for a in np.nonzero(ptype == BOUNDARY)[0]:
-        d = ghost[a] - pf
-        r = np.hypot(d[:, 0], d[:, 1])
-        s = r < 2.0 * h
-        d, r, v, rb = d[s], r[s], vf[s], rf[s]
-        w = kernels.kernel_w(kernel_name, r, h)
-        grad = kernels.kernel_f(kernel_name, r, h)[:, None] * d
-        grad[r < 1e-9] = 0.0
-        rel = -d
-        A = np.empty((3, 3))
-        A[0] = [np.sum(v * w), np.sum(v * rel[:, 0] * w), np.sum(v * rel[:, 1] * w)]
-        for k in range(2):
-            A[k + 1] = [np.sum(v * grad[:, k]), np.sum(v * rel[:, 0] * grad[:, k]), np.sum(v * rel[:, 1] * grad[:, k])]
-        rhs = np.array([np.sum(v * rb * w), np.sum(v * rb * grad[:, 0]), np.sum(v * rb * grad[:, 1])])
-        det = np.linalg.det(A) if len(r) else 0.0
-        if det >= DETERM_LIMIT:
+        system = moment_system(pos, rho, mass, ptype != BOUNDARY, ghost[a], h, kernel_name)
+        if system is None:
+            out[a] = rho0
+            continue
+        A, rhs = system
+        if np.linalg.det(A) >= DETERM_LIMIT:
             x = np.linalg.solve(A, rhs)
             out[a] = x[0] + (pos[a] - ghost[a]) @ x[1:]
         elif A[0, 0] > 0:

@@ -29,8 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from sph import kernels
-from sph.boundaries import DETERM_LIMIT, _solve3, corrected_sums
+from sph.boundaries import DETERM_LIMIT, _solve3, corrected_sums, moment_system
 from sph.particles import FLUID
 
 
@@ -65,26 +64,12 @@ def mirrored_density(targets, ghosts, pos, rho, mass, ptype, strip_start, lo, si
 def mirrored_density_reference(targets, ghosts, pos, rho, mass, ptype, h, kernel_name, rho_default,
                                determ_limit=DETERM_LIMIT, gradient_factor=1.0):
     """NumPy twin of :func:`mirrored_density` (brute force over all FLUID particles)."""
-    fl = ptype == FLUID
-    pf, vf, rf = pos[fl], mass[fl] / rho[fl], rho[fl]
     out = np.empty(len(targets))
     mode = np.zeros(len(targets), dtype=np.int8)
     for i, a in enumerate(targets):
-        d = ghosts[i] - pf
-        r = np.hypot(d[:, 0], d[:, 1])
-        s = r < 2.0 * h
-        d, r, v, rb = d[s], r[s], vf[s], rf[s]
-        w = kernels.kernel_w(kernel_name, r, h)
-        grad = kernels.kernel_f(kernel_name, r, h)[:, None] * d
-        grad[r < 1e-9] = 0.0
-        rel = -d
-        A = np.empty((3, 3))
-        A[0] = [np.sum(v * w), np.sum(v * rel[:, 0] * w), np.sum(v * rel[:, 1] * w)]
-        for k in range(2):
-            A[k + 1] = [np.sum(v * grad[:, k]), np.sum(v * rel[:, 0] * grad[:, k]),
-                        np.sum(v * rel[:, 1] * grad[:, k])]
-        rhs = np.array([np.sum(v * rb * w), np.sum(v * rb * grad[:, 0]), np.sum(v * rb * grad[:, 1])])
-        det = np.linalg.det(A) if len(r) else 0.0
+        system = moment_system(pos, rho, mass, ptype == FLUID, ghosts[i], h, kernel_name)
+        A, rhs = system if system is not None else (np.zeros((3, 3)), np.zeros(3))
+        det = np.linalg.det(A) if system is not None else 0.0
         if det >= determ_limit:
             x = np.linalg.solve(A, rhs)
             out[i] = x[0] + gradient_factor * ((pos[a] - ghosts[i]) @ x[1:])
