@@ -458,7 +458,7 @@ def _meet_every_rank(comm, timeout_s: float) -> None:
     while not request.Test():
         if time.perf_counter() - t0 > timeout_s:
             raise PeerMissing(f"the other rank did not reach the start of the job within {timeout_s:.0f} s: it "
-                              f"stopped before it (its message says why) or is that slow to start")
+                              f"stopped before (its own message says why), or it is slower than that to start")
         time.sleep(delay)
         delay = min(2 * delay, 0.05)
 

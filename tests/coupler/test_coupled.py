@@ -418,7 +418,7 @@ def test_a_rank_that_stops_before_the_job_starts_does_not_leave_the_other_waitin
     assert r.returncode != 0, r.stderr[-3000:]
     assert "scene file that can be read (injected by the test)" in r.stderr   # rank 1's own message
     assert ("wavecouple: rank 0: the other rank did not reach the start of the job within 5 s: it stopped "
-            "before it (its message says why)") in r.stderr, r.stderr[-3000:]
+            "before (its own message says why)") in r.stderr, r.stderr[-3000:]
     assert "Traceback" not in r.stderr and "BAD TERMINATION" not in r.stdout + r.stderr
 
 
