@@ -144,7 +144,8 @@ class Guards:
                          f"fluid speed {v:.4g} m/s at (x, z) = ({where[0]:.4g}, {where[-1]:.4g}) m "
                          f"exceeds max_mach x c0 = {self.max_speed / c0:g} x {c0:.4g} m/s "
                          f"(Mach {v / c0:.3f}): the run has gone unstable or the flow is too fast "
-                         f"for weak compressibility; lower sph.cfl or raise sph.coefsound")
+                         f"for weak compressibility; lower sph.cfl or raise sph.coefsound"
+                         f"{_coincident_neighbour(model, where)}")
 
     def _check_energy(self, model) -> None:
         e = sum(model.fluid_energies())
@@ -159,6 +160,45 @@ class Guards:
                              f"{self.max_energy_growth:g}) in a closed tank: the run is unstable "
                              f"(fastest fluid particle {v:.3g} m/s at (x, z) = ({where[0]:.4g}, "
                              f"{where[-1]:.4g}) m); lower sph.cfl")
+
+
+#: moving particles closer than this (in dp) to each other are counted in the Mach guard's message
+COINCIDENT_DP = 0.25
+
+
+def _coincident_neighbour(model, where) -> str:
+    """The Mach guard's clause on pairs of moving particles closer than COINCIDENT_DP dp, which
+    nearly coincide: how many, how many hold a buffer particle, and the pair nearest the
+    fastest particle. Seen on a small Inlet UW scene whose damping zone reflected half the
+    wave (session 38): fluid that entered the buffer, whose particles follow the imposed
+    kinematics and do not repel each other, came out beside another (15 pairs under 0.2 dp at
+    dp 0.02, some 0.6 mm apart), and one pair blew up at x0; by the step the guard stopped, that
+    pair had flown apart (0.34 dp), so the clause counts every pair, not the fastest particle's
+    neighbour alone. Empty where there are none."""
+    from scipy.spatial import cKDTree
+
+    ps = model.particles
+    moving = np.flatnonzero(ps.ptype != BOUNDARY)
+    if moving.size < 2:
+        return ""
+    xz = ps.pos[moving][:, [0, -1]]
+    pairs = cKDTree(xz).query_pairs(COINCIDENT_DP * model.dp, output_type="ndarray")
+    if len(pairs) == 0:
+        return ""
+    buffered = int(np.count_nonzero((ps.ptype[moving[pairs]] == BUFFER).any(axis=1)))
+    mid = 0.5 * (xz[pairs[:, 0]] + xz[pairs[:, 1]])
+    k = int(np.argmin(np.hypot(mid[:, 0] - where[0], mid[:, 1] - where[-1])))
+    gap = float(np.hypot(*(xz[pairs[k, 0]] - xz[pairs[k, 1]])))
+    line = (f". {len(pairs)} pairs of particles lie closer than {COINCIDENT_DP:g} dp to each other "
+            f"({buffered} with a buffer particle; the nearest to this one {1e3 * gap:.2g} mm apart at (x, z) = "
+            f"({mid[k, 0]:.4g}, {mid[k, 1]:.4g}) m): particles that nearly coincide")
+    near_inlet = model.boundary_conditions and (buffered or np.any(np.abs(mid[:, 0]) < model.cfg.support))
+    if near_inlet:
+        line += (". Near the inlet they come from fluid that entered the buffer (whose particles follow the "
+                 "imposed kinematics and do not repel each other) and left it beside another, which is frequent "
+                 "where the wave at x0 is not the inlet's, as with a reflection from a short damping zone "
+                 "(wavecouple check advises on it)")
+    return line
 
 
 @njit(parallel=True, cache=True)

@@ -329,6 +329,32 @@ def test_mach_guard_names_speed_place_and_limit():
     assert "Mach" in err.value.cause and "max_mach" in err.value.cause and "(x, z)" in err.value.cause
 
 
+def test_mach_guard_counts_nearly_coincident_particles():
+    """Pairs 0.6 mm apart at dp 0.02 blew up a small Inlet UW scene (session 38); the Mach
+    guard's message now counts the pairs of moving particles closer than a quarter of dp and
+    names the one nearest the fastest particle, and says nothing of them otherwise."""
+    from sph.guards import COINCIDENT_DP, Guards
+
+    for offset_dp, named in ((0.03, True), (0.9, False)):
+        m = small_model(max_mach=0.3)
+        ps = m.particles
+        fl = np.nonzero(ps.ptype == FLUID)[0]
+        i, j, k = fl[10], fl[11], fl[40]
+        ps.pos[j] = ps.pos[i] + [offset_dp * m.dp, 0.0]   # j next to i, wherever j was
+        ps.vel[k] = [0.5 * m.eos.c0, 0.0]                  # the fastest is another particle
+        m.last_speed = 0.5 * m.eos.c0
+        with pytest.raises(GuardError) as err:
+            Guards._check_mach(m.guards, m)
+        cause = err.value.cause
+        assert ("pairs of particles lie closer than" in cause) == named, cause
+        if named:
+            mid = 0.5 * (ps.pos[i] + ps.pos[j])
+            assert f"1 pairs of particles lie closer than {COINCIDENT_DP:g} dp" in cause, cause
+            assert f"{1e3 * offset_dp * m.dp:.2g} mm apart at (x, z) = ({mid[0]:.4g}, {mid[1]:.4g}) m" in cause
+            assert "0 with a buffer particle" in cause and "inlet" not in cause   # no inlet in this tank
+    assert COINCIDENT_DP < 0.5
+
+
 def test_energy_guard_only_in_closed_tanks():
     m = small_model(max_energy_growth=0.02)
     for _ in range(m.guards.ENERGY_EVERY):
