@@ -20,8 +20,9 @@ matrix is near singular (det < 1e-3) the Shepard value sum V rho W / sum V W is 
 with no fluid near the ghost rho_a = rho0. Boundary velocity is the wall's (zero).
 DualSPHysics (JSphCpu_mdbc.cpp) takes the first-order value where |det| >= 1e-3, so the two
 differ only at det <= -1e-3, which no sampled wall evaluation reached (session 38,
-benchmarks/mdbc_determinant.py: 0 of 145,000 in a dam break with coefh 1.5, 0 of 264,000 with
-coefh 1, 0 of 338,000 on stokes2_intermediate at dp 0.04; 1.3-3.8 % had |det| < 1e-3).
+benchmarks/mdbc_determinant.py, every 100th refresh: 0 of 145,000 in a dam break with coefh
+1.5, 0 of 132,000 with coefh 1, 0 of 677,000 on stokes2_intermediate at dp 0.04 with Inlet UW
+and 0 of 211,000 with InOut U+; 1.3-3.8 % had |det| < 1e-3).
 
 As with DBC, the wall density is then held at rho0 or above, so a wall never pulls fluid
 towards it. DualSPHysics (JSphCpu_mdbc.cpp) keeps the extrapolated value in its ghost pass
