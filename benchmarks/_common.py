@@ -82,6 +82,11 @@ def source_version() -> str | None:
         return None
 
 
+#: the commit when the script started: a long benchmark's code is what was checked out then,
+#: not at its end, when its JSON is written (a commit made meanwhile would be named instead)
+SOURCE_AT_START = source_version()
+
+
 def machine() -> dict:
     """Where and from what a result was measured: written into every benchmark's JSON."""
     try:
@@ -99,7 +104,7 @@ def machine() -> dict:
     return {"python": platform.python_version(), "numpy": numpy.__version__, "cpu_model": cpu_model,
             "machine": platform.machine(), "platform": platform.platform(),
             "processor": platform.processor(), "cores": os.cpu_count(), "loadavg": load,
-            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": source_version()}
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "commit": SOURCE_AT_START}
 
 
 def write_json(name: str | Path, payload: dict) -> Path:
