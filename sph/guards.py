@@ -145,7 +145,7 @@ class Guards:
                          f"exceeds max_mach x c0 = {self.max_speed / c0:g} x {c0:.4g} m/s "
                          f"(Mach {v / c0:.3f}): the run has gone unstable or the flow is too fast "
                          f"for weak compressibility; lower sph.cfl or raise sph.coefsound"
-                         f"{_coincident_neighbour(model, where)}")
+                         f"{_coincident_pairs(model, where)}")
 
     def _check_energy(self, model) -> None:
         e = sum(model.fluid_energies())
@@ -166,7 +166,7 @@ class Guards:
 COINCIDENT_DP = 0.25
 
 
-def _coincident_neighbour(model, where) -> str:
+def _coincident_pairs(model, where) -> str:
     """The Mach guard's clause on pairs of moving particles closer than COINCIDENT_DP dp, which
     nearly coincide: how many, how many hold a buffer particle, and the pair nearest the
     fastest particle. Seen on a small Inlet UW scene whose damping zone reflected half the
@@ -194,7 +194,7 @@ def _coincident_neighbour(model, where) -> str:
             f"({mid[k, 0]:.4g}, {mid[k, 1]:.4g}) m): particles that nearly coincide")
     near_inlet = model.boundary_conditions and (buffered or np.any(np.abs(mid[:, 0]) < model.cfg.support))
     if near_inlet:
-        line += (". Near the inlet they come from fluid that entered the buffer (whose particles follow the "
+        line += (". Near the inlet they can come from fluid that entered the buffer (whose particles follow the "
                  "imposed kinematics and do not repel each other) and left it beside another, which is frequent "
                  "where the wave at x0 is not the inlet's, as with a reflection from a short damping zone "
                  "(wavecouple check advises on it)")
