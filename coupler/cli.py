@@ -447,20 +447,17 @@ class PeerMissing(RuntimeError):
 
 
 def _meet_every_rank(comm, timeout_s: float) -> None:
-    """A barrier polled with a timeout: a rank that stopped before the job's first collective
-    (a scene file or folder one node cannot read, refused there alone) would otherwise leave
-    the other waiting in it for ever."""
-    import time
+    """A barrier polled with a timeout (the coupling's own polling wait,
+    :func:`coupler.transport._sleep_poll`): a rank that stopped before the job's first
+    collective (a scene file or folder one node cannot read, refused there alone) would
+    otherwise leave the other waiting in it for ever."""
+    from coupler.transport import CouplingError, WaitStats, _sleep_poll
 
-    request = comm.Ibarrier()
-    t0 = time.perf_counter()
-    delay = 1e-3
-    while not request.Test():
-        if time.perf_counter() - t0 > timeout_s:
-            raise PeerMissing(f"the other rank did not reach the start of the job within {timeout_s:.0f} s: it "
-                              f"stopped before (its own message says why), or it is slower than that to start")
-        time.sleep(delay)
-        delay = min(2 * delay, 0.05)
+    try:
+        _sleep_poll(comm.Ibarrier().Test, WaitStats(), lambda: None, timeout_s, "the other rank")
+    except CouplingError:
+        raise PeerMissing(f"the other rank did not reach the start of the job within {timeout_s:.0f} s: it "
+                          f"stopped before (its own message says why), or it is slower than that to start") from None
 
 
 def _create_output_folder_on_every_rank(out: Path, key: str, comm) -> None:

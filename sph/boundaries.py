@@ -196,8 +196,9 @@ def moment_system(pos, rho, mass, use, ghost_xz, h, kernel_name):
 def ghost_density_reference(pos, rho, mass, ptype, ghost, h, kernel_name, rho0):
     """NumPy twin of :func:`ghost_density` (brute force over all fluid particles)."""
     out = rho.copy()
-    for a in np.nonzero(ptype == BOUNDARY)[0]:
-        system = moment_system(pos, rho, mass, ptype != BOUNDARY, ghost[a], h, kernel_name)
+    moving = ptype != BOUNDARY
+    for a in np.nonzero(~moving)[0]:
+        system = moment_system(pos, rho, mass, moving, ghost[a], h, kernel_name)
         if system is None:
             out[a] = rho0
             continue

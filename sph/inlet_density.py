@@ -66,11 +66,15 @@ def mirrored_density_reference(targets, ghosts, pos, rho, mass, ptype, h, kernel
     """NumPy twin of :func:`mirrored_density` (brute force over all FLUID particles)."""
     out = np.empty(len(targets))
     mode = np.zeros(len(targets), dtype=np.int8)
+    fluid = ptype == FLUID
     for i, a in enumerate(targets):
-        system = moment_system(pos, rho, mass, ptype == FLUID, ghosts[i], h, kernel_name)
-        A, rhs = system if system is not None else (np.zeros((3, 3)), np.zeros(3))
-        det = np.linalg.det(A) if system is not None else 0.0
-        if det >= determ_limit:
+        system = moment_system(pos, rho, mass, fluid, ghosts[i], h, kernel_name)
+        if system is None:   # no fluid within the support
+            out[i] = rho_default
+            mode[i] = 2
+            continue
+        A, rhs = system
+        if np.linalg.det(A) >= determ_limit:
             x = np.linalg.solve(A, rhs)
             out[i] = x[0] + gradient_factor * ((pos[a] - ghosts[i]) @ x[1:])
         elif A[0, 0] > 0:
