@@ -131,6 +131,10 @@ def main(argv=None):
     ap.add_argument("--every", type=int, default=100, help="sample every N-th wall-density refresh")
     ap.add_argument("--scale", type=float, default=1.0, help="multiply each case's duration")
     args = ap.parse_args(argv)
+    if args.every < 1:
+        ap.error(f"argument --every: {args.every} is not allowed: a whole number of refreshes >= 1")
+    if not args.scale > 0:
+        ap.error(f"argument --scale: {args.scale} is not allowed: a factor > 0")
     rows = [row for name, f, o, d in CASES for row in run_case(name, f, o, d * args.scale, args.every)]
     print_table(rows, [("case", "{}"), ("where", "{}"), ("duration_s", "{:.2f}"), ("sampled", "{:d}"), ("wet", "{:d}"),
                        ("positive", "{:d}"), ("near_zero", "{:d}"), ("negative", "{:d}"), ("dry", "{:d}"),
