@@ -128,16 +128,21 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
     criterion; the first-harmonic amplitude and phase error at 0.5 L over the developed
     periods (``coupler.report.developed_start``) against the raschii target. Stokes 5th
     order where kh >= 0.8, Fenton stream function below (Stokes is outside its
-    validity there). The depth shrinks with kh so every tank holds 1.5 L of fluid. ``sets``:
+    validity there). The depth shrinks with kh so every tank holds 1.5 L of fluid ahead of a
+    1.5 L damping zone at the rate that reflects least by linear theory
+    (``sph.damping_reflection.best_strength``: |R| under 0.1 %; until session 41 the zone was
+    0.5 L at 10 1/s, which reflects 17 / 11 / 4 % at kh 0.5 / 1.2 / pi, and its reflection was
+    inside the 2-period window at 0.5 L). ``sets``:
     ``--set KEY=VALUE`` overrides passed to every run (``sph.refill=true``, say). Each row counts
     the buffer spacing's separations and the buffer's particles at the start and at their fewest over
     the developed periods (sph_diagnostics.nc): without ``sph.refill`` an inlet can drain."""
     import xarray as xr
 
-    from coupler.analysis import gauge_errors
+    from coupler.analysis import gauge_errors, window_whole_periods
     from coupler.drift import group_velocity
     from coupler.report import developed_start
     from potential_flow.waves import breaking_height, make_wave
+    from sph.damping_reflection import best_strength
 
     rows = []
     for kh in khs or ([0.5, 1.2, math.pi] if not quick else [1.2]):
@@ -154,25 +159,33 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
             t0, _ = developed_start({"sph": {"ramp_periods": 2.0}}, wave, sph_gauges=True)
             t_developed = t0 + x_gauge / group_velocity(wave)   # the wave's developed part at the gauge
             duration = t_developed + (2 if not quick else 1) * wave.period
+            zone = round(1.5 * wave.length, 3)
+            rate, reflection = best_strength(wave.period, depth, zone)
             data = {"run": {"duration": round(duration, 3), "output_interval": round(T / 40, 5), "progress": False},
                     "wave": wave_keys,
                     # dp near 0.04 m that fills the depth with whole layers (0.5 m at 0.04 stood at 0.48 m
                     # until session 35, when sph.dp began to be checked against it)
                     "sph": {"inlet": "uw", "dp": round(depth / round(depth / 0.04), 9), "coefh": 1.5, "boundary": "mdbc", "viscosity": "laminar",
-                            "tank_length": round(1.5 * wave.length + 0.5 * wave.length, 3),
+                            "tank_length": round(1.5 * wave.length + zone, 3),
                             "tank_height": round(depth + 1.6 * H + 0.1, 3), "water_depth": depth,
-                            "damping_length": round(0.5 * wave.length, 3), "buffer_width": 0.25,
+                            "damping_length": zone,
+                            "damping_strength": round(rate, 3), "buffer_width": 0.25,
                             "output_interval": round(duration, 3), "gauges": [x_gauge]}}
             out = tmp / f"inlet_kh{kh:.2f}_{frac}"
             extra = [a for kv in (sets or []) for a in ("--set", kv)]
             r = run_cli(["run", _scene_beside(data, out), "--out", str(out), "--quiet"] + extra)
             row = {"case": "inlet uw", "kh": kh, "depth": depth, "H/H_break": frac, "ak": wave.k * H / 2,
+                   "damping_rate": round(rate, 3), "damping_R": reflection,
                    "rc": r["rc"], "message": _stop_message(r), "wall_s": r["wall_s"], "sets": list(sets or [])}
             diag = out / "sph_diagnostics.nc"
             if diag.exists():
                 with xr.open_dataset(diag, engine="h5netcdf") as ds:
                     if "buffer_separations" in ds and ds.sizes["time"]:
                         row["separations"] = int(ds["buffer_separations"].values[-1])
+                    if "total_mass" in ds and ds.sizes["time"]:
+                        # refill creates particles; in raschii's frame it feeds the Stokes drift's flux in
+                        m = ds["total_mass"].values
+                        row["mass_change"] = float(m[-1] / m[0] - 1.0)
                     if "n_buffer" in ds and ds.sizes["time"]:
                         # an inlet that drains (no refill) imposes the wave on few particles or none
                         n = ds["n_buffer"].values
@@ -184,7 +197,10 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
                 with xr.open_dataset(g, engine="h5netcdf") as ds:
                     da, dphi = gauge_errors(ds["time"].values, ds["eta"].values[:, 0], ds["eta_target"].values[:, 0],
                                             wave.omega, wave.period, t_start=t_developed)
-                row.update({"amp_err": da, "phase_deg": dphi})
+                    tg = ds["time"].values   # the mean level over the fit's whole periods
+                    window = window_whole_periods(tg, t_developed, tg[-1], wave.period)
+                    level = np.mean(ds["eta"].values[window, 0]) - np.mean(ds["eta_target"].values[window, 0])
+                row.update({"amp_err": da, "phase_deg": dphi, "level_mm": 1e3 * float(level)})
             rows.append(row)
             print(f"inlet kh {kh:.2f} H/H_break {frac}: rc {r['rc']}, amplitude {row.get('amp_err', float('nan')):+.3%}, "
                   f"phase {row.get('phase_deg', float('nan')):+.1f} deg, {r['wall_s']:.0f} s", flush=True)
@@ -220,7 +236,8 @@ def main(argv=None) -> int:
         rows += inlet_cases(tmp, args.quick, khs, args.sets)
     cols = [("case", "{}"), ("H/H_break", "{:.2f}"), ("ak", "{:.3f}"), ("smoothing", "{}"), ("courant", "{}"),
             ("cfl", "{}"), ("kh", "{:.2f}"), ("rc", "{}"), ("max_err/H", "{:.4f}"), ("max_u/sqrt(gh)", "{:.4f}"),
-            ("amp_err", "{:+.3f}"), ("phase_deg", "{:+.1f}"), ("separations", "{}"),
+            ("amp_err", "{:+.3f}"), ("phase_deg", "{:+.1f}"), ("level_mm", "{:+.1f}"), ("mass_change", "{:+.3f}"),
+            ("damping_R", "{:.4f}"), ("separations", "{}"),
             ("buffer_start", "{}"), ("buffer_min_developed", "{}"), ("wall_s", "{:.1f}")]
     print_table(rows, cols)
     for r in rows:
