@@ -19,9 +19,9 @@ short of ``d_min`` by a neighbour's move is met again in the next step. No parti
 
 Off by default (``sph.buffer_min_spacing = 0``): at 0.5 dp it keeps that scene stable and
 moves the reference case at dp 0.02 by at most 0.08 points, but on steep waves it acts
-all the time (517,404 separations on kh 1.2 at 90 % of breaking, dp 0.04) and the wave
-at 0.5 L came out -14.4 % instead of -9.0 % (benchmarks/stability.py --part inlet, before
-session 41, in front of a 0.5 L damping zone that reflected 11 %; docs/stability.md).
+all the time (513,137 separations on kh 1.2 at 90 % of breaking, dp 0.04) and the wave
+at 0.5 L came out -13.2 % instead of -6.7 % (benchmarks/stability.py --part inlet, session 41;
+docs/stability.md).
 """
 from __future__ import annotations
 

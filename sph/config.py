@@ -67,8 +67,8 @@ class SPHSection(Section):
                                        doc="Inlet UW: a buffer particle closer than this many dp to another "
                                            "fluid or buffer particle is moved apart (buffer particles feel "
                                            "no force; 0 = off, the paper's buffer; 0.5 kept a wave reflected "
-                                           "back to the inlet stable but cost a steep wave 5.4 points of "
-                                           "height: docs/stability.md)")
+                                           "back to the inlet stable but cost steep waves 5-6.5 points of "
+                                           "height at 90 % of breaking: docs/stability.md)")
     buffer_density: str = option("extrapolated", choices=("extrapolated", "mirrored", "wave_gradient"),
                                  doc="buffer density from the ghost node across x0: 'extrapolated' "
                                      "rho_g + (r - r_g) . grad rho_g (Tafuni et al. 2018, DualSPHysics), "
