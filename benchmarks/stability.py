@@ -130,7 +130,7 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
     order where kh >= 0.8, Fenton stream function below (Stokes is outside its
     validity there). The depth shrinks with kh so every tank holds 1.5 L of fluid ahead of a
     1.5 L damping zone at the rate that reflects least by linear theory
-    (``sph.damping_reflection.best_strength``: |R| under 0.1 %; until session 41 the zone was
+    (``sph.damping_reflection.best_strength``: |R| under 0.2 %; until session 41 the zone was
     0.5 L at 10 1/s, which reflects 17 / 11 / 4 % at kh 0.5 / 1.2 / pi, and its reflection was
     inside the 2-period window at 0.5 L). ``sets``:
     ``--set KEY=VALUE`` overrides passed to every run (``sph.refill=true``, say). Each row counts
@@ -197,9 +197,9 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
                 with xr.open_dataset(g, engine="h5netcdf") as ds:
                     da, dphi = gauge_errors(ds["time"].values, ds["eta"].values[:, 0], ds["eta_target"].values[:, 0],
                                             wave.omega, wave.period, t_start=t_developed)
-                    tg = ds["time"].values   # the mean level over the fit's whole periods
+                    tg = ds["time"].values   # the mean level over the fit's whole periods (NaN skipped, as the fit does)
                     window = window_whole_periods(tg, t_developed, tg[-1], wave.period)
-                    level = np.mean(ds["eta"].values[window, 0]) - np.mean(ds["eta_target"].values[window, 0])
+                    level = np.nanmean(ds["eta"].values[window, 0]) - np.nanmean(ds["eta_target"].values[window, 0])
                 row.update({"amp_err": da, "phase_deg": dphi, "level_mm": 1e3 * float(level)})
             rows.append(row)
             print(f"inlet kh {kh:.2f} H/H_break {frac}: rc {r['rc']}, amplitude {row.get('amp_err', float('nan')):+.3%}, "
