@@ -33,9 +33,16 @@ def phase_difference_deg(p_model: float, p_target: float) -> float:
 
 
 def window_whole_periods(t, t_start: float, t_end: float, period: float):
-    """Mask of samples in [t_end - n T, t_end] with the largest whole n fitting after t_start."""
+    """Mask of samples in [t_end - n T, t_end] with the largest whole n fitting after t_start.
+
+    A record that falls short of n whole periods after t_start by less than half a sample
+    interval still holds n: the window then starts up to half a sample before t_start. (A
+    run asked for t_start + 2 T, rounded to the millisecond, can end a millisecond short;
+    until session 42 that window held one period, and benchmarks/stability.py fitted its
+    inlet cases over the last period where it meant two.)"""
     t = np.asarray(t, float)
-    n = int(np.floor((t_end - t_start) / period + 1e-9))
+    slack = 0.5 * float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    n = int(np.floor((t_end - t_start + slack) / period + 1e-9))
     if n < 1:
         return np.zeros_like(t, bool)
     lo = t_end - n * period

@@ -24,6 +24,25 @@ def test_gauge_errors_of_a_scaled_shifted_copy():
         abs(phase_difference_deg(np.radians(179.0), np.radians(-179.0)) + 2.0) < 1e-9
 
 
+def test_whole_period_window_tolerates_a_record_a_sample_short():
+    """A record that ends a millisecond short of t_start + 2 T (a duration rounded down)
+    is fitted over two periods, not one; a record short by more than half a sample over
+    one period holds one."""
+    from coupler.analysis import window_whole_periods
+
+    T, dt = 2.0, 0.05
+    t = np.arange(0.0, 10.0 - 1e-3, dt)
+    t = np.append(t, 10.0 - 1e-3)             # the last record, 1 ms short of 6 s + 2 T
+    m = window_whole_periods(t, 6.0, t[-1], T)
+    assert abs((t[m][-1] - t[m][0]) - 4.0) < dt                     # two periods
+    m = window_whole_periods(t, 6.0 + 0.6 * dt, t[-1], T)
+    assert abs((t[m][-1] - t[m][0]) - 2.0) < dt                     # more than half a sample short: one period
+    # the fit sees the amplitude of both periods: a wave 10 % higher in the earlier period
+    y = np.where(t < 8.0, 1.1, 1.0) * np.cos(np.pi * t)
+    da, _ = gauge_errors(t, y, np.cos(np.pi * t), np.pi, T, t_start=6.0)
+    assert 0.04 < da < 0.06
+
+
 def test_group_velocity_limits_and_developed_window():
     """c_g -> c/2 in deep water and -> c in shallow water (linear theory); the developed
     window starts after the source's ramp plus the group-velocity travel."""
