@@ -11,8 +11,9 @@
 * SPH, time step: CFL 0.1 ... 0.4 and beyond (to 1.0) on still water: the largest stable
   value and the spurious velocity at each;
 * inlet, depth and steepness: Inlet UW on kh from 0.5 to pi at 30 % and 90 % of the
-  breaking height (runs of 2 developed periods at 0.5 L): stable or a stop naming the
-  criterion, with the amplitude and phase error at 0.5 L.
+  breaking height (runs of 2 developed periods at 1.0 L): stable or a stop naming the
+  criterion, with the amplitude and phase error at 0.5 L and the amplitude error at
+  0.25 L and 1.0 L.
 Each case runs through the CLI, as a user would; the table lists exit code, the
 stop message and the error. JSON in ``benchmarks/results/stability_PART[_quick][_kh-KH][_set_KEY-VALUE].json``.
 """
@@ -120,13 +121,17 @@ def sph_cases(tmp: Path, quick: bool) -> list[dict]:
 
 
 INLET_DEPTHS = {0.5: 0.5, 1.2: 1.0, math.pi: 1.0}   # kh -> depth [m]: wavelengths of 2-6 m
+GAUGE_FRACTIONS = [0.25, 0.5, 1.0]                   # inlet gauges, in wavelengths from the inlet (x = 0)
 
 
 def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: list[str] | None = None) -> list[dict]:
     """Inlet UW (analytic source, dp 0.04, coefh 1.5, mDBC, laminar viscosity) from shallow (kh 0.5) to deep
     (kh pi) water at 30 % and 90 % of the breaking height: stable, or a stop naming the
-    criterion; the first-harmonic amplitude and phase error at 0.5 L over the developed
-    periods (``coupler.report.developed_start``) against the raschii target. Stokes 5th
+    criterion; the first-harmonic amplitude and phase error at 0.5 L over two developed
+    periods (``coupler.report.developed_start``) against the raschii target, and the
+    amplitude error at 0.25 L and 1.0 L over their own two developed periods (until session 42
+    every 90 % row was fitted over its last period only: the run ended 0.1-0.4 ms short of
+    two, and ``window_whole_periods`` then counted one). Stokes 5th
     order where kh >= 0.8, Fenton stream function below (Stokes is outside its
     validity there). The depth shrinks with kh so every tank holds 1.5 L of fluid ahead of a
     1.5 L damping zone at the rate that reflects least by linear theory
@@ -155,10 +160,14 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
             theory = "fenton" if kh < 0.8 else "stokes5"
             wave_keys = {"theory": theory, "height": H, "period": round(T, 5), "depth": depth}
             wave = make_wave(theory, H, depth, period=round(T, 5))
-            x_gauge = round(0.5 * wave.length, 3)
+            # 0.5 L is the row's gauge; 0.25 L and 1.0 L show how the wave changes along the tank
+            # (kh 0.5 at 90 %, session 42: +2 % at 0.1 L, +6 % at 0.5 L, +10 % at 1.0 L)
+            x_gauges = [round(f * wave.length, 3) for f in GAUGE_FRACTIONS]
             t0, _ = developed_start({"sph": {"ramp_periods": 2.0}}, wave, sph_gauges=True)
-            t_developed = t0 + x_gauge / group_velocity(wave)   # the wave's developed part at the gauge
-            duration = t_developed + (2 if not quick else 1) * wave.period
+            t_dev = [t0 + x / group_velocity(wave) for x in x_gauges]   # the developed part at each gauge
+            n_periods = 2 if not quick else 1
+            t_developed = t_dev[GAUGE_FRACTIONS.index(0.5)]
+            duration = max(t_dev) + n_periods * wave.period + T / 40   # a record past each window's end
             zone = round(1.5 * wave.length, 3)
             rate, reflection = best_strength(wave.period, depth, zone)
             data = {"run": {"duration": round(duration, 3), "output_interval": round(T / 40, 5), "progress": False},
@@ -170,7 +179,7 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
                             "tank_height": round(depth + 1.6 * H + 0.1, 3), "water_depth": depth,
                             "damping_length": zone,
                             "damping_strength": round(rate, 3), "buffer_width": 0.25,
-                            "output_interval": round(duration, 3), "gauges": [x_gauge]}}
+                            "output_interval": round(duration, 3), "gauges": x_gauges}}
             out = tmp / f"inlet_kh{kh:.2f}_{frac}"
             extra = [a for kv in (sets or []) for a in ("--set", kv)]
             r = run_cli(["run", _scene_beside(data, out), "--out", str(out), "--quiet"] + extra)
@@ -195,12 +204,17 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
             g = out / "sph_gauges.nc"
             if r["rc"] == 0 and g.exists():
                 with xr.open_dataset(g, engine="h5netcdf") as ds:
-                    da, dphi = gauge_errors(ds["time"].values, ds["eta"].values[:, 0], ds["eta_target"].values[:, 0],
-                                            wave.omega, wave.period, t_start=t_developed)
-                    tg = ds["time"].values   # the mean level over the fit's whole periods (NaN skipped, as the fit does)
-                    window = window_whole_periods(tg, t_developed, tg[-1], wave.period)
-                    level = np.nanmean(ds["eta"].values[window, 0]) - np.nanmean(ds["eta_target"].values[window, 0])
-                row.update({"amp_err": da, "phase_deg": dphi, "level_mm": 1e3 * float(level)})
+                    tg, eta, tar = ds["time"].values, ds["eta"].values, ds["eta_target"].values
+                by_x = {}
+                for j, f in enumerate(GAUGE_FRACTIONS):   # n whole periods from each gauge's developed start
+                    t_end = t_dev[j] + n_periods * wave.period
+                    da, dphi = gauge_errors(tg, eta[:, j], tar[:, j], wave.omega, wave.period,
+                                            t_start=t_dev[j], t_end=t_end)
+                    window = window_whole_periods(tg, t_dev[j], t_end, wave.period)   # NaN skipped, as the fit does
+                    level = np.nanmean(eta[window, j]) - np.nanmean(tar[window, j])
+                    by_x[f] = {"x": x_gauges[j], "amp_err": da, "phase_deg": dphi, "level_mm": 1e3 * float(level)}
+                row.update({k: by_x[0.5][k] for k in ("amp_err", "phase_deg", "level_mm")})
+                row.update({"amp_err_0.25L": by_x[0.25]["amp_err"], "amp_err_1L": by_x[1.0]["amp_err"], "gauges": by_x})
             rows.append(row)
             print(f"inlet kh {kh:.2f} H/H_break {frac}: rc {r['rc']}, amplitude {row.get('amp_err', float('nan')):+.3%}, "
                   f"phase {row.get('phase_deg', float('nan')):+.1f} deg, {r['wall_s']:.0f} s", flush=True)
@@ -236,7 +250,7 @@ def main(argv=None) -> int:
         rows += inlet_cases(tmp, args.quick, khs, args.sets)
     cols = [("case", "{}"), ("H/H_break", "{:.2f}"), ("ak", "{:.3f}"), ("smoothing", "{}"), ("courant", "{}"),
             ("cfl", "{}"), ("kh", "{:.2f}"), ("rc", "{}"), ("max_err/H", "{:.4f}"), ("max_u/sqrt(gh)", "{:.4f}"),
-            ("amp_err", "{:+.3f}"), ("phase_deg", "{:+.1f}"), ("level_mm", "{:+.1f}"), ("mass_change", "{:+.3f}"),
+            ("amp_err_0.25L", "{:+.3f}"), ("amp_err", "{:+.3f}"), ("amp_err_1L", "{:+.3f}"), ("phase_deg", "{:+.1f}"), ("level_mm", "{:+.1f}"), ("mass_change", "{:+.3f}"),
             ("damping_R", "{:.4f}"), ("separations", "{}"),
             ("buffer_start", "{}"), ("buffer_min_developed", "{}"), ("wall_s", "{:.1f}")]
     print_table(rows, cols)
