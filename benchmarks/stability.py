@@ -124,101 +124,185 @@ INLET_DEPTHS = {0.5: 0.5, 1.2: 1.0, math.pi: 1.0}   # kh -> depth [m]: wavelengt
 GAUGE_FRACTIONS = [0.25, 0.5, 1.0]                   # inlet gauges, in wavelengths from the inlet (x = 0)
 
 
-def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: list[str] | None = None) -> list[dict]:
-    """Inlet UW (analytic source, dp 0.04, coefh 1.5, mDBC, laminar viscosity) from shallow (kh 0.5) to deep
-    (kh pi) water at 30 % and 90 % of the breaking height: stable, or a stop naming the
-    criterion; the first-harmonic amplitude and phase error at 0.5 L over two developed
-    periods (``coupler.report.developed_start``) against the raschii target, and the
-    amplitude error at 0.25 L and 1.0 L over their own two developed periods (until session 42
-    every 90 % row was fitted over its last period only: the run ended 0.1-0.4 ms short of
-    two, and ``window_whole_periods`` then counted one). Stokes 5th
-    order where kh >= 0.8, Fenton stream function below (Stokes is outside its
-    validity there). The depth shrinks with kh so every tank holds 1.5 L of fluid ahead of a
-    1.5 L damping zone at the rate that reflects least by linear theory
-    (``sph.damping_reflection.best_strength``: |R| under 0.2 %; until session 41 the zone was
-    0.5 L at 10 1/s, which reflects 17 / 11 / 4 % at kh 0.5 / 1.2 / pi, and its reflection was
-    inside the 2-period window at 0.5 L). ``sets``:
-    ``--set KEY=VALUE`` overrides passed to every run (``sph.refill=true``, say). Each row counts
-    the buffer spacing's separations and the buffer's particles at the start and at their fewest over
-    the developed periods (sph_diagnostics.nc): without ``sph.refill`` an inlet can drain."""
-    import xarray as xr
-
-    from coupler.analysis import gauge_errors, window_whole_periods
+def _inlet_case(kh: float, frac: float, quick: bool) -> dict:
+    """The scene of one inlet case and what its measurement needs: the wave, the gauges and
+    each gauge's developed start (``coupler.report.developed_start`` plus the group-velocity
+    travel to it)."""
     from coupler.drift import group_velocity
     from coupler.report import developed_start
     from potential_flow.waves import breaking_height, make_wave
     from sph.damping_reflection import best_strength
 
+    depth = INLET_DEPTHS[kh]
+    k = kh / depth
+    L = 2 * math.pi / k
+    T = 2 * math.pi / math.sqrt(9.81 * k * math.tanh(kh))
+    H = round(frac * breaking_height(depth, L), 5)
+    theory = "fenton" if kh < 0.8 else "stokes5"
+    wave = make_wave(theory, H, depth, period=round(T, 5))
+    # 0.5 L is the row's gauge; 0.25 L and 1.0 L show how the wave changes along the tank
+    # (kh 0.5 at 90 %, session 42: +2 % at 0.1 L, +6 % at 0.5 L, +10 % at 1.0 L)
+    x_gauges = [round(f * wave.length, 3) for f in GAUGE_FRACTIONS]
+    t0, _ = developed_start({"sph": {"ramp_periods": 2.0}}, wave, sph_gauges=True)
+    t_dev = [t0 + x / group_velocity(wave) for x in x_gauges]
+    n_periods = 2 if not quick else 1
+    duration = max(t_dev) + n_periods * wave.period + T / 40   # a record past each window's end
+    zone = round(1.5 * wave.length, 3)
+    rate, reflection = best_strength(wave.period, depth, zone)
+    data = {"run": {"duration": round(duration, 3), "output_interval": round(T / 40, 5), "progress": False},
+            "wave": {"theory": theory, "height": H, "period": round(T, 5), "depth": depth},
+            # dp near 0.04 m that fills the depth with whole layers (0.5 m at 0.04 stood at 0.48 m
+            # until session 35, when sph.dp began to be checked against it)
+            "sph": {"inlet": "uw", "dp": round(depth / round(depth / 0.04), 9), "coefh": 1.5, "boundary": "mdbc",
+                    "viscosity": "laminar", "tank_length": round(1.5 * wave.length + zone, 3),
+                    "tank_height": round(depth + 1.6 * H + 0.1, 3), "water_depth": depth,
+                    "damping_length": zone, "damping_strength": round(rate, 3), "buffer_width": 0.25,
+                    "output_interval": round(duration, 3), "gauges": x_gauges}}
+    return {"data": data, "wave": wave, "depth": depth, "x_gauges": x_gauges, "t_dev": t_dev,
+            "n_periods": n_periods, "rate": rate, "reflection": reflection}
+
+
+def _inlet_measure(out: Path, case: dict, rc: int) -> dict:
+    """What one inlet run's outputs say: buffer separations, mass change, the buffer's
+    particles at the start and at their fewest from the developed start at 0.5 L on, and at
+    each gauge the first-harmonic amplitude / phase error and the mean level (minus the
+    target's) over n whole periods of records from that gauge's developed start: the window
+    ends at the first record at or past t_dev + n T, so it holds n periods of samples
+    starting within one sample of t_dev. (Until session 42 the 90 % rows were fitted over
+    one period, and the first runs of that session over [t_dev, t_dev + n T], which on a
+    sample grid offset from t_dev spans n periods less one or two samples.)"""
+    import xarray as xr
+
+    from coupler.analysis import gauge_errors, window_whole_periods
+
+    wave, t_dev, n_periods = case["wave"], case["t_dev"], case["n_periods"]
+    t_developed = t_dev[GAUGE_FRACTIONS.index(0.5)]
+    row = {}
+    diag = out / "sph_diagnostics.nc"
+    if diag.exists():
+        with xr.open_dataset(diag, engine="h5netcdf") as ds:
+            if "buffer_separations" in ds and ds.sizes["time"]:
+                row["separations"] = int(ds["buffer_separations"].values[-1])
+            if "total_mass" in ds and ds.sizes["time"]:
+                # refill creates particles; in raschii's frame it feeds the Stokes drift's flux in
+                m = ds["total_mass"].values
+                row["mass_change"] = float(m[-1] / m[0] - 1.0)
+            if "n_buffer" in ds and ds.sizes["time"]:
+                # an inlet that drains (no refill) imposes the wave on few particles or none
+                n = ds["n_buffer"].values
+                late = ds["time"].values >= t_developed
+                row["buffer_start"] = int(n[0])
+                row["buffer_min_developed"] = int(n[late].min()) if late.any() else None
+    g = out / "sph_gauges.nc"
+    if rc == 0 and g.exists():
+        with xr.open_dataset(g, engine="h5netcdf") as ds:
+            tg, eta, tar = ds["time"].values, ds["eta"].values, ds["eta_target"].values
+        by_x = {}
+        for j, f in enumerate(GAUGE_FRACTIONS):
+            k = min(int(np.searchsorted(tg, t_dev[j] + n_periods * wave.period - 1e-9)), tg.size - 1)
+            t_end = float(tg[k])
+            da, dphi = gauge_errors(tg, eta[:, j], tar[:, j], wave.omega, wave.period, t_start=t_dev[j], t_end=t_end)
+            window = window_whole_periods(tg, t_dev[j], t_end, wave.period)   # NaN skipped, as the fit does
+            level = np.nanmean(eta[window, j]) - np.nanmean(tar[window, j])
+            by_x[f] = {"x": case["x_gauges"][j], "amp_err": da, "phase_deg": dphi, "level_mm": 1e3 * float(level),
+                       "window_s": [float(tg[window][0]), t_end]}
+        row.update({key: by_x[0.5][key] for key in ("amp_err", "phase_deg", "level_mm")})
+        row.update({"amp_err_0.25L": by_x[0.25]["amp_err"], "amp_err_1L": by_x[1.0]["amp_err"], "gauges": by_x})
+    return row
+
+
+def _inlet_cases_list(quick: bool, khs: list[float] | None):
+    return [(kh, frac) for kh in (khs or ([0.5, 1.2, math.pi] if not quick else [1.2]))
+            for frac in ([0.3, 0.9] if not quick else [0.3])]
+
+
+def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: list[str] | None = None) -> list[dict]:
+    """Inlet UW (analytic source, dp 0.04, coefh 1.5, mDBC, laminar viscosity) from shallow (kh 0.5) to deep
+    (kh pi) water at 30 % and 90 % of the breaking height: stable, or a stop naming the
+    criterion; the first-harmonic amplitude and phase error at 0.5 L over two developed
+    periods (``coupler.report.developed_start``) against the raschii target, and the
+    amplitude error at 0.25 L and 1.0 L over their own two developed periods
+    (:func:`_inlet_measure`). Stokes 5th order where kh >= 0.8, Fenton stream function below
+    (Stokes is outside its validity there). The depth shrinks with kh so every tank holds
+    1.5 L of fluid ahead of a 1.5 L damping zone at the rate that reflects least by linear
+    theory (``sph.damping_reflection.best_strength``: |R| under 0.2 %; until session 41 the
+    zone was 0.5 L at 10 1/s, which reflects 17 / 11 / 4 % at kh 0.5 / 1.2 / pi, and its
+    reflection was inside the 2-period window at 0.5 L). ``sets``: ``--set KEY=VALUE``
+    overrides passed to every run (``sph.refill=true``, say). Each row counts the buffer
+    spacing's separations and the buffer's particles at the start and at their fewest over
+    the developed periods (sph_diagnostics.nc): without ``sph.refill`` an inlet can drain."""
     rows = []
-    for kh in khs or ([0.5, 1.2, math.pi] if not quick else [1.2]):
-        depth = INLET_DEPTHS[kh]
-        k = kh / depth
-        L = 2 * math.pi / k
-        T = 2 * math.pi / math.sqrt(9.81 * k * math.tanh(kh))
-        for frac in ([0.3, 0.9] if not quick else [0.3]):
-            H = round(frac * breaking_height(depth, L), 5)
-            theory = "fenton" if kh < 0.8 else "stokes5"
-            wave_keys = {"theory": theory, "height": H, "period": round(T, 5), "depth": depth}
-            wave = make_wave(theory, H, depth, period=round(T, 5))
-            # 0.5 L is the row's gauge; 0.25 L and 1.0 L show how the wave changes along the tank
-            # (kh 0.5 at 90 %, session 42: +2 % at 0.1 L, +6 % at 0.5 L, +10 % at 1.0 L)
-            x_gauges = [round(f * wave.length, 3) for f in GAUGE_FRACTIONS]
-            t0, _ = developed_start({"sph": {"ramp_periods": 2.0}}, wave, sph_gauges=True)
-            t_dev = [t0 + x / group_velocity(wave) for x in x_gauges]   # the developed part at each gauge
-            n_periods = 2 if not quick else 1
-            t_developed = t_dev[GAUGE_FRACTIONS.index(0.5)]
-            duration = max(t_dev) + n_periods * wave.period + T / 40   # a record past each window's end
-            zone = round(1.5 * wave.length, 3)
-            rate, reflection = best_strength(wave.period, depth, zone)
-            data = {"run": {"duration": round(duration, 3), "output_interval": round(T / 40, 5), "progress": False},
-                    "wave": wave_keys,
-                    # dp near 0.04 m that fills the depth with whole layers (0.5 m at 0.04 stood at 0.48 m
-                    # until session 35, when sph.dp began to be checked against it)
-                    "sph": {"inlet": "uw", "dp": round(depth / round(depth / 0.04), 9), "coefh": 1.5, "boundary": "mdbc", "viscosity": "laminar",
-                            "tank_length": round(1.5 * wave.length + zone, 3),
-                            "tank_height": round(depth + 1.6 * H + 0.1, 3), "water_depth": depth,
-                            "damping_length": zone,
-                            "damping_strength": round(rate, 3), "buffer_width": 0.25,
-                            "output_interval": round(duration, 3), "gauges": x_gauges}}
-            out = tmp / f"inlet_kh{kh:.2f}_{frac}"
-            extra = [a for kv in (sets or []) for a in ("--set", kv)]
-            r = run_cli(["run", _scene_beside(data, out), "--out", str(out), "--quiet"] + extra)
-            row = {"case": "inlet uw", "kh": kh, "depth": depth, "H/H_break": frac, "ak": wave.k * H / 2,
-                   "damping_rate": round(rate, 3), "damping_R": reflection,
-                   "rc": r["rc"], "message": _stop_message(r), "wall_s": r["wall_s"], "sets": list(sets or [])}
-            diag = out / "sph_diagnostics.nc"
-            if diag.exists():
-                with xr.open_dataset(diag, engine="h5netcdf") as ds:
-                    if "buffer_separations" in ds and ds.sizes["time"]:
-                        row["separations"] = int(ds["buffer_separations"].values[-1])
-                    if "total_mass" in ds and ds.sizes["time"]:
-                        # refill creates particles; in raschii's frame it feeds the Stokes drift's flux in
-                        m = ds["total_mass"].values
-                        row["mass_change"] = float(m[-1] / m[0] - 1.0)
-                    if "n_buffer" in ds and ds.sizes["time"]:
-                        # an inlet that drains (no refill) imposes the wave on few particles or none
-                        n = ds["n_buffer"].values
-                        late = ds["time"].values >= t_developed
-                        row["buffer_start"] = int(n[0])
-                        row["buffer_min_developed"] = int(n[late].min()) if late.any() else None
-            g = out / "sph_gauges.nc"
-            if r["rc"] == 0 and g.exists():
-                with xr.open_dataset(g, engine="h5netcdf") as ds:
-                    tg, eta, tar = ds["time"].values, ds["eta"].values, ds["eta_target"].values
-                by_x = {}
-                for j, f in enumerate(GAUGE_FRACTIONS):   # n whole periods from each gauge's developed start
-                    t_end = t_dev[j] + n_periods * wave.period
-                    da, dphi = gauge_errors(tg, eta[:, j], tar[:, j], wave.omega, wave.period,
-                                            t_start=t_dev[j], t_end=t_end)
-                    window = window_whole_periods(tg, t_dev[j], t_end, wave.period)   # NaN skipped, as the fit does
-                    level = np.nanmean(eta[window, j]) - np.nanmean(tar[window, j])
-                    by_x[f] = {"x": x_gauges[j], "amp_err": da, "phase_deg": dphi, "level_mm": 1e3 * float(level)}
-                row.update({k: by_x[0.5][k] for k in ("amp_err", "phase_deg", "level_mm")})
-                row.update({"amp_err_0.25L": by_x[0.25]["amp_err"], "amp_err_1L": by_x[1.0]["amp_err"], "gauges": by_x})
-            rows.append(row)
-            print(f"inlet kh {kh:.2f} H/H_break {frac}: rc {r['rc']}, amplitude {row.get('amp_err', float('nan')):+.3%}, "
-                  f"phase {row.get('phase_deg', float('nan')):+.1f} deg, {r['wall_s']:.0f} s", flush=True)
+    for kh, frac in _inlet_cases_list(quick, khs):
+        case = _inlet_case(kh, frac, quick)
+        out = tmp / f"inlet_kh{kh:.2f}_{frac}"
+        extra = [a for kv in (sets or []) for a in ("--set", kv)]
+        r = run_cli(["run", _scene_beside(case["data"], out), "--out", str(out), "--quiet"] + extra)
+        row = {"case": "inlet uw", "kh": kh, "depth": case["depth"], "H/H_break": frac,
+               "ak": case["wave"].k * case["wave"].height / 2,
+               "damping_rate": round(case["rate"], 3), "damping_R": case["reflection"],
+               "rc": r["rc"], "message": _stop_message(r), "wall_s": r["wall_s"], "sets": list(sets or []),
+               "outputs": str(out)}
+        row.update(_inlet_measure(out, case, r["rc"]))
+        rows.append(row)
+        print(f"inlet kh {kh:.2f} H/H_break {frac}: rc {r['rc']}, amplitude {row.get('amp_err', float('nan')):+.3%}, "
+              f"phase {row.get('phase_deg', float('nan')):+.1f} deg, {r['wall_s']:.0f} s", flush=True)
     return rows
+
+
+def _differing_keys(a: dict, b: dict) -> list[str]:
+    """SECTION.KEY where two resolved scenes (``Scene.to_dict``) differ."""
+    out = []
+    for sec in sorted(set(a) | set(b)):
+        x, y = a.get(sec), b.get(sec)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += [f"{sec}.{k}" for k in sorted(set(x) | set(y)) if x.get(k) != y.get(k)]
+        elif x != y:
+            out.append(sec)
+    return out
+
+
+def reanalyse_inlet(rows: list[dict], tmp: Path, quick: bool) -> list[dict]:
+    """Measure the inlet rows of an earlier run again from its outputs in ``tmp`` (the
+    folder that run printed; it keeps ``inlet_kh*_*``), with this script's
+    :func:`_inlet_measure`: the exit code, message and wall time stay the run's. A row
+    whose outputs are gone, or whose scene differs from the one this script builds, is
+    an error, not a silent skip: the scene stored in the outputs must be the one this script
+    builds with the row's overrides."""
+    import json
+
+    import xarray as xr
+
+    from coupler.scene import load_scene
+
+    new = []
+    for row in rows:
+        if row.get("case") != "inlet uw":
+            new.append(row)
+            continue
+        kh, frac = row["kh"], row["H/H_break"]
+        case = _inlet_case(kh, frac, quick)
+        out = tmp / f"inlet_kh{kh:.2f}_{frac}"
+        scene = out.parent / f"{out.name}.toml"
+        if not scene.exists():
+            raise SystemExit(f"--reanalyse {tmp}: no {scene.name} there (kh {kh:.2f}, H/H_break {frac})")
+        with tempfile.TemporaryDirectory() as scratch:   # the same file name, so the same scene name
+            built = write_scene(case["data"], Path(scratch) / scene.name)
+            expected = json.loads(load_scene(built, row.get("sets", [])).to_json())
+        diag = out / "sph_diagnostics.nc"
+        if not diag.exists():
+            raise SystemExit(f"--reanalyse {tmp}: no {diag.relative_to(tmp)} (kh {kh:.2f}, H/H_break {frac})")
+        with xr.open_dataset(diag, engine="h5netcdf") as ds:
+            differ = _differing_keys(expected, json.loads(ds.attrs["scene"]))
+        if differ:
+            raise SystemExit(f"--reanalyse {tmp}: the run in {out.name} is not this script's scene for kh {kh:.2f}, "
+                             f"H/H_break {frac} with --set {row.get('sets', [])}: {', '.join(differ[:4])} differ")
+        keep = {key: v for key, v in row.items() if key not in ("separations", "mass_change", "buffer_start",
+                                                               "buffer_min_developed", "amp_err", "phase_deg",
+                                                               "level_mm", "amp_err_0.25L", "amp_err_1L", "gauges")}
+        keep.update(_inlet_measure(out, case, row["rc"]))
+        keep["outputs"] = str(out)
+        new.append(keep)
+    return new
 
 
 def _key_value(text: str) -> str:
@@ -238,8 +322,35 @@ def main(argv=None) -> int:
                     help="a scene override for the inlet cases (repeatable); the JSON then goes to "
                          "stability_inlet[_kh-KH]_set_KEY-VALUE.json (sph.refill=true: _set_refill-true), "
                          "beside the default cases' file")
+    ap.add_argument("--reanalyse", metavar="DIR", type=Path,
+                    help="--part inlet only: measure the inlet rows of the JSON file these flags name again, "
+                         "from the outputs of that run in DIR (the wc_stability_* folder it ran in); "
+                         "the exit codes and wall times stay the run's")
     args = ap.parse_args(argv)
     khs = [math.pi if k == "pi" else float(k) for k in args.kh] if args.kh else None
+    # the overrides in the name, so runs with different ones keep their own files
+    slug = "_".join(key.split(".")[-1] + "-" + value for key, _, value in (kv.partition("=") for kv in args.sets))
+    name = ("stability_" + args.part + ("_quick" if args.quick else "")
+            + (f"_kh-{'-'.join(args.kh)}" if args.kh else "") + (f"_set_{slug}" if args.sets else ""))
+    if args.reanalyse is not None:
+        import json
+
+        from _common import RESULTS
+
+        if args.part != "inlet":
+            ap.error(f"--reanalyse needs --part inlet, got --part {args.part}")
+        if not args.reanalyse.is_dir():
+            ap.error(f"--reanalyse {args.reanalyse}: no such folder")
+        path = RESULTS / f"{name}.json"
+        if not path.exists():
+            ap.error(f"--reanalyse: {path} does not exist (the flags name the JSON file to measure again)")
+        old = json.loads(path.read_text())
+        rows = reanalyse_inlet(old["rows"], args.reanalyse, args.quick)
+        payload = {"rows": rows, "sets": old.get("sets", []), "run_machine": old.get("run_machine") or old.get("machine"),
+                   "reanalysed_from": str(args.reanalyse)}
+        _print_rows(rows)
+        print(f"wrote {write_json(name, payload)}")
+        return 0
     tmp = Path(tempfile.mkdtemp(prefix="wc_stability_"))
     rows = []
     if args.part in ("farfield", "all"):
@@ -248,6 +359,12 @@ def main(argv=None) -> int:
         rows += sph_cases(tmp, args.quick)
     if args.part in ("inlet", "all"):
         rows += inlet_cases(tmp, args.quick, khs, args.sets)
+    _print_rows(rows)
+    print(f"wrote {write_json(name, {'rows': rows, 'sets': args.sets})}")
+    return 0
+
+
+def _print_rows(rows: list[dict]) -> None:
     cols = [("case", "{}"), ("H/H_break", "{:.2f}"), ("ak", "{:.3f}"), ("smoothing", "{}"), ("courant", "{}"),
             ("cfl", "{}"), ("kh", "{:.2f}"), ("rc", "{}"), ("max_err/H", "{:.4f}"), ("max_u/sqrt(gh)", "{:.4f}"),
             ("amp_err_0.25L", "{:+.3f}"), ("amp_err", "{:+.3f}"), ("amp_err_1L", "{:+.3f}"), ("phase_deg", "{:+.1f}"), ("level_mm", "{:+.1f}"), ("mass_change", "{:+.3f}"),
@@ -257,12 +374,6 @@ def main(argv=None) -> int:
     for r in rows:
         if r.get("message"):
             print(f"  {r['case']}: {r['message']}")
-    # the overrides in the name, so runs with different ones keep their own files
-    slug = "_".join(key.split(".")[-1] + "-" + value for key, _, value in (kv.partition("=") for kv in args.sets))
-    name = ("stability_" + args.part + ("_quick" if args.quick else "")
-            + (f"_kh-{'-'.join(args.kh)}" if args.kh else "") + (f"_set_{slug}" if args.sets else ""))
-    print(f"wrote {write_json(name, {'rows': rows, 'sets': args.sets})}")
-    return 0
 
 
 if __name__ == "__main__":
