@@ -19,8 +19,8 @@ short of ``d_min`` by a neighbour's move is met again in the next step. No parti
 
 Off by default (``sph.buffer_min_spacing = 0``): at 0.5 dp it keeps that scene stable and
 moves the reference case at dp 0.02 by at most 0.08 points, but on steep waves it acts
-all the time (513,137 separations on kh 1.2 at 90 % of breaking, dp 0.04) and the wave
-at 0.5 L came out -13.2 % instead of -6.7 % (benchmarks/stability.py --part inlet, session 41;
+all the time (621,018 separations on kh 1.2 at 90 % of breaking, dp 0.04) and the wave
+at 0.5 L came out -13.6 % instead of -9.5 % (benchmarks/stability.py --part inlet, session 42;
 docs/stability.md).
 """
 from __future__ import annotations

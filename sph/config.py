@@ -67,7 +67,7 @@ class SPHSection(Section):
                                        doc="Inlet UW: a buffer particle closer than this many dp to another "
                                            "fluid or buffer particle is moved apart (buffer particles feel "
                                            "no force; 0 = off, the paper's buffer; 0.5 kept a wave reflected "
-                                           "back to the inlet stable but cost steep waves 5-6.5 points of "
+                                           "back to the inlet stable but cost steep waves about 4 points of "
                                            "height at 90 % of breaking: docs/stability.md)")
     buffer_density: str = option("extrapolated", choices=("extrapolated", "mirrored", "wave_gradient"),
                                  doc="buffer density from the ghost node across x0: 'extrapolated' "
