@@ -1,6 +1,7 @@
 """Stability at the extremes: where each method stops, and how it says so.
 
     python benchmarks/stability.py [--part farfield|sph|inlet|all] [--quick] [--kh 0.5 1.2 pi] [--set KEY=VALUE ...]
+    python benchmarks/stability.py --part inlet [--kh ...] [--set ...] --reanalyse /tmp/wc_stability_XXXX
 
 * far field, steepness: a Fenton stream-function wave (kh = 1, periodic) from
   ak = 0.05 up to H at 90 % of the breaking limit, 10 periods: stable (max error
@@ -16,6 +17,8 @@
   0.25 L and 1.0 L.
 Each case runs through the CLI, as a user would; the table lists exit code, the
 stop message and the error. JSON in ``benchmarks/results/stability_PART[_quick][_kh-KH][_set_KEY-VALUE].json``.
+``--reanalyse DIR`` measures that file's inlet rows again from the outputs of the run that wrote
+it (the folder it ran in, kept under /tmp), without running anything.
 """
 from __future__ import annotations
 
