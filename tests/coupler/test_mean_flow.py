@@ -51,16 +51,10 @@ def test_return_current_is_second_order_stokes_flux():
     assert return_current(w) == pytest.approx(expected, rel=0.03)
 
 
-def test_long_run_benchmark_refuses_a_folder_without_sph_outputs(tmp_path, capsys):
+def test_long_run_benchmark_refuses_a_folder_without_sph_outputs(tmp_path, capsys, benchmark_script):
     """benchmarks/long_run.py: a folder that is not an SPH run, or a window < 1, exits 2
     naming what is wrong, before any reading."""
-    import importlib.util
-    from pathlib import Path
-
-    script = Path(__file__).resolve().parents[2] / "benchmarks" / "long_run.py"
-    spec = importlib.util.spec_from_file_location("long_run", script)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = benchmark_script("long_run")
     with pytest.raises(SystemExit) as e:
         mod.main([str(tmp_path)])
     assert e.value.code == 2 and "sph_gauges.nc" in capsys.readouterr().err

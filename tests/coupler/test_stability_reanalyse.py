@@ -1,23 +1,12 @@
 """benchmarks/stability.py --reanalyse: it measures a JSON file's inlet rows again from an
 earlier run's outputs, and must refuse a folder that holds another set-up's runs (session
 42 overwrote the refill rows with the default run's before this check existed)."""
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "stability.py"
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("stability_benchmark", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
 
 def _fake_run(mod, tmp: Path, kh: float, frac: float, sets: list[str]) -> None:
     """The folder a run of this case would leave: its scene file, and sph_diagnostics.nc with
@@ -33,8 +22,8 @@ def _fake_run(mod, tmp: Path, kh: float, frac: float, sets: list[str]) -> None:
     ds.to_netcdf(out / "sph_diagnostics.nc", engine="h5netcdf")
 
 
-def test_reanalyse_refuses_a_folder_of_another_set_up(tmp_path):
-    mod = _module()
+def test_reanalyse_refuses_a_folder_of_another_set_up(tmp_path, benchmark_script):
+    mod = benchmark_script("stability")
     _fake_run(mod, tmp_path, math.pi, 0.3, [])   # a run of the paper's buffer
     row = {"case": "inlet uw", "kh": math.pi, "H/H_break": 0.3, "rc": 3, "wall_s": 1.0,
            "sets": ["sph.refill=true"], "amp_err": 0.5}
@@ -47,8 +36,8 @@ def test_reanalyse_refuses_a_folder_of_another_set_up(tmp_path):
     assert new["buffer_start"] == 150
 
 
-def test_differing_keys_names_section_and_key():
-    mod = _module()
+def test_differing_keys_names_section_and_key(benchmark_script):
+    mod = benchmark_script("stability")
     a = {"sph": {"refill": False, "dp": 0.04}, "wave": {"height": 0.1}}
     b = {"sph": {"refill": True, "dp": 0.04}, "wave": {"height": 0.1}, "farfield": {"order": 6}}
     assert mod._differing_keys(a, b) == ["farfield", "sph.refill"]

@@ -1,30 +1,22 @@
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "farfield_tradeoff.py"
 
-
-def test_importing_the_tradeoff_benchmark_leaves_the_environment_alone():
+def test_importing_the_tradeoff_benchmark_leaves_the_environment_alone(benchmark_script):
     """It set NUMBA_NUM_THREADS = 1 on import: in a pytest process whose numba threads were
     running, every later compilation then raised (the slow suite's SPH tests, whenever a
     kernel was not in numba's cache)."""
     import os
 
     before = dict(os.environ)
-    spec = importlib.util.spec_from_file_location("farfield_tradeoff", SCRIPT)
-    spec.loader.exec_module(importlib.util.module_from_spec(spec))
+    benchmark_script("farfield_tradeoff")
     assert dict(os.environ) == before
 
 
 @pytest.mark.slow
-def test_tradeoff_benchmark_runs(tmp_path):
-    spec = importlib.util.spec_from_file_location("farfield_tradeoff", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    main = mod.main
+def test_tradeoff_benchmark_runs(tmp_path, benchmark_script):
+    main = benchmark_script("farfield_tradeoff").main
     out = tmp_path / "r.json"
     main(["--quick", "--periods", "1", "--out", str(out)])
     data = json.loads(out.read_text())
@@ -35,12 +27,10 @@ def test_tradeoff_benchmark_runs(tmp_path):
     assert e[(6, 16)] < e[(2, 16)]
 
 
-def test_tradeoff_benchmark_flume_only(tmp_path):
+def test_tradeoff_benchmark_flume_only(tmp_path, benchmark_script):
     """--flume-only: the shipped OceanWave3D-like flume, its time stepping timed, its error at
     20 T against the exact stream-function wave below OceanWave3D's 1.6 % of H."""
-    spec = importlib.util.spec_from_file_location("farfield_tradeoff", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = benchmark_script("farfield_tradeoff")
     out = tmp_path / "flume.json"
     mod.main(["--flume-only", "--repeat", "1", "--out", str(out)])
     data = json.loads(out.read_text())
@@ -51,34 +41,24 @@ def test_tradeoff_benchmark_flume_only(tmp_path):
         mod.main(["--flume-only", "--repeat", "0", "--out", str(out)])
 
 
-def test_farfield_delivery_at_the_inlet():
+def test_farfield_delivery_at_the_inlet(benchmark_script):
     """benchmarks/tradeoff.py --farfield-delivery: the far field of coupled_stokes2 delivers the
     Stokes-2 target at the SPH inlet (first harmonic within 1 % and 1 deg at order 6, 16 ppw;
     measured 0.31 % and 0.45 deg over 12-26 s), and order 2 loses phase (measured 2.7 deg)."""
-    spec = importlib.util.spec_from_file_location("tradeoff", SCRIPT.parent / "tradeoff.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = benchmark_script("tradeoff")
     six = mod.farfield_delivery("6:16", duration=18.0)
     two = mod.farfield_delivery("2:16", duration=18.0)
     assert six["amplitude"] < 0.01 and six["phase"] < 1.0 and six["mean_level_mm"] < 0.3
     assert two["phase"] > 2 * six["phase"]
 
 
-def _dealiasing_module():
-    path = SCRIPT.parent / "spectral_dealiasing.py"
-    spec = importlib.util.spec_from_file_location("spectral_dealiasing", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_dealiasing_benchmark_truncation_and_interpolant():
+def test_dealiasing_benchmark_truncation_and_interpolant(benchmark_script):
     """The truncation keeps modes up to M (mode M as its cosine on request) and the
     interpolant reproduces a trigonometric polynomial between the nodes: checked on
     sum_m (cos + sin) of m k x, whose truncations are known in closed form."""
     import numpy as np
 
-    mod = _dealiasing_module()
+    mod = benchmark_script("spectral_dealiasing")
     L, n = 2.0, 12
     x = np.arange(n) * L / n
     k = 2 * np.pi / L
@@ -93,7 +73,7 @@ def test_dealiasing_benchmark_truncation_and_interpolant():
     np.testing.assert_allclose(mod.series_at(f(x, 4), xs, L), f(xs, 4), atol=1e-12)
 
 
-def test_dealiasing_benchmark_refuses_no_periods(capsys):
+def test_dealiasing_benchmark_refuses_no_periods(capsys, benchmark_script):
     with pytest.raises(SystemExit) as exit_:
-        _dealiasing_module().main(["--periods", "0"])
+        benchmark_script("spectral_dealiasing").main(["--periods", "0"])
     assert exit_.value.code == 2 and "--periods = 0 is not allowed" in capsys.readouterr().err
