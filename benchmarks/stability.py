@@ -214,11 +214,6 @@ def _inlet_measure(out: Path, case: dict, rc: int) -> dict:
     return row
 
 
-def _inlet_cases_list(quick: bool, khs: list[float] | None):
-    return [(kh, frac) for kh in (khs or ([0.5, 1.2, math.pi] if not quick else [1.2]))
-            for frac in ([0.3, 0.9] if not quick else [0.3])]
-
-
 def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: list[str] | None = None) -> list[dict]:
     """Inlet UW (analytic source, dp 0.04, coefh 1.5, mDBC, laminar viscosity) from shallow (kh 0.5) to deep
     (kh pi) water at 30 % and 90 % of the breaking height: stable, or a stop naming the
@@ -235,7 +230,8 @@ def inlet_cases(tmp: Path, quick: bool, khs: list[float] | None = None, sets: li
     spacing's separations and the buffer's particles at the start and at their fewest over
     the developed periods (sph_diagnostics.nc): without ``sph.refill`` an inlet can drain."""
     rows = []
-    for kh, frac in _inlet_cases_list(quick, khs):
+    for kh, frac in [(kh, frac) for kh in (khs or ([0.5, 1.2, math.pi] if not quick else [1.2]))
+                     for frac in ([0.3, 0.9] if not quick else [0.3])]:
         case = _inlet_case(kh, frac, quick)
         out = tmp / f"inlet_kh{kh:.2f}_{frac}"
         extra = [a for kv in (sets or []) for a in ("--set", kv)]
@@ -275,7 +271,7 @@ def reanalyse_inlet(rows: list[dict], tmp: Path, quick: bool) -> list[dict]:
 
     import xarray as xr
 
-    from coupler.scene import load_scene
+    from coupler.scene import apply_overrides, scene_from_dict
 
     new = []
     for row in rows:
@@ -285,12 +281,9 @@ def reanalyse_inlet(rows: list[dict], tmp: Path, quick: bool) -> list[dict]:
         kh, frac = row["kh"], row["H/H_break"]
         case = _inlet_case(kh, frac, quick)
         out = tmp / f"inlet_kh{kh:.2f}_{frac}"
-        scene = out.parent / f"{out.name}.toml"
-        if not scene.exists():
-            raise SystemExit(f"--reanalyse {tmp}: no {scene.name} there (kh {kh:.2f}, H/H_break {frac})")
-        with tempfile.TemporaryDirectory() as scratch:   # the same file name, so the same scene name
-            built = write_scene(case["data"], Path(scratch) / scene.name)
-            expected = json.loads(load_scene(built, row.get("sets", [])).to_json())
+        # the scene as the run loaded it: its file is named after the folder, and so is the scene
+        expected = json.loads(scene_from_dict(apply_overrides(case["data"], row.get("sets", [])),
+                                              name=out.name).to_json())
         diag = out / "sph_diagnostics.nc"
         if not diag.exists():
             raise SystemExit(f"--reanalyse {tmp}: no {diag.relative_to(tmp)} (kh {kh:.2f}, H/H_break {frac})")
